@@ -1,0 +1,64 @@
+//! Errors of every stage, grouped by cause: malformed input, resource limits, usage, I/O.
+//!
+//! The parse layers know line numbers; the `read(path)` functions add the path. Every message
+//! reads `path:line: expected …, found …` so that an editor can jump to it.
+
+use std::fmt;
+use std::io;
+use std::path::PathBuf;
+
+use crate::bvh::ParseError;
+
+/// The crate's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A position in an input file. `line` is 1-based.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    /// The file as the user named it.
+    pub path: PathBuf,
+    /// 1-based line number.
+    pub line: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.path.display(), self.line)
+    }
+}
+
+/// Everything that can go wrong in a conversion.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: io::Error,
+    },
+    /// A BVH file is malformed.
+    #[error("{at}: {}", kind)]
+    Bvh {
+        /// Where in the file.
+        at: Location,
+        /// What is wrong there.
+        kind: crate::bvh::ParseErrorKind,
+    },
+    /// The request itself is wrong (for example a frame number past the end of the motion).
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl Error {
+    /// Tags a BVH parse error with the file it came from.
+    pub fn bvh(path: impl Into<PathBuf>, err: ParseError) -> Self {
+        Error::Bvh { at: Location { path: path.into(), line: err.line }, kind: err.kind }
+    }
+
+    /// The process exit code this error maps to: 2 for bad input or usage.
+    pub fn exit_code(&self) -> u8 {
+        2
+    }
+}

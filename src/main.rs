@@ -1,0 +1,136 @@
+//! The `bvh2gltf` command: parses arguments, calls the library, prints, sets the exit code.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use bvh2gltf::bvh::PositionReading;
+use bvh2gltf::inspect::{self, FrameSelection};
+
+/// Turns a 3D body scan and a BVH motion capture into a skinned, animated glTF 2.0 file.
+#[derive(Debug, Parser)]
+#[command(name = "bvh2gltf", version, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// The body scan (OBJ).
+    #[arg(required = true)]
+    scan: Option<PathBuf>,
+    /// The motion capture (BVH).
+    #[arg(required = true)]
+    bvh: Option<PathBuf>,
+    /// The output: `.glb`, or `.gltf` with a `.bin` beside it.
+    #[arg(required = true)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Summarise a BVH file: joints, channels, frames, up axis, height; pose chosen frames.
+    Inspect {
+        /// The BVH file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Frames to pose, 0-based: `0,10,99`, ranges `20-30`, or `all`.
+        #[arg(long, value_name = "LIST")]
+        frames: Option<FrameSelection>,
+        /// How position channels combine with OFFSETs.
+        #[arg(long, value_enum, default_value_t = ReadingArg::Auto)]
+        position_reading: ReadingArg,
+    },
+    /// Measure a body scan: units, axes, pose, landmarks and the body skeleton.
+    Measure {
+        /// The body scan (OBJ).
+        scan: PathBuf,
+    },
+    /// Verify a written glTF file with the reference skinner.
+    Check {
+        /// The glTF or GLB file.
+        file: PathBuf,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ReadingArg {
+    /// Decide from the first frame (values at their OFFSETs mean absolute).
+    Auto,
+    /// Values are added to the OFFSET.
+    Displacement,
+    /// Values replace the OFFSET.
+    Absolute,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("bvh2gltf: error: {err}");
+            let mut source = std::error::Error::source(&err);
+            while let Some(cause) = source {
+                eprintln!("  caused by: {cause}");
+                source = cause.source();
+            }
+            ExitCode::from(err.exit_code())
+        }
+    }
+}
+
+fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
+    match cli.command {
+        Some(Command::Inspect { file, json, frames, position_reading }) => {
+            let bvh = bvh2gltf::bvh::read(&file)?;
+            for w in &bvh.warnings {
+                eprintln!("bvh2gltf: warning: {}: {w}", file.display());
+            }
+            let reading = match position_reading {
+                ReadingArg::Auto => None,
+                ReadingArg::Displacement => Some(PositionReading::Displacement),
+                ReadingArg::Absolute => Some(PositionReading::Absolute),
+            };
+            let summary = inspect::summarize(&bvh, &frames.unwrap_or_default(), reading)?;
+            if json {
+                let text = serde_json::to_string_pretty(&summary)
+                    .map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))?;
+                println!("{text}");
+            } else {
+                print!("{}", summary.to_text());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Measure { .. }) => Err(not_yet("measure")),
+        Some(Command::Check { .. }) => Err(not_yet("check")),
+        None => Err(not_yet("the conversion")),
+    }
+}
+
+fn not_yet(what: &str) -> bvh2gltf::Error {
+    bvh2gltf::Error::Usage(format!("{what} is not available in this version of bvh2gltf"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn verify_cli() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn conversion_and_subcommands_parse() {
+        let cli = Cli::try_parse_from(["bvh2gltf", "a.obj", "b.bvh", "c.glb"]).unwrap();
+        assert_eq!(cli.out, Some(PathBuf::from("c.glb")));
+        let cli = Cli::try_parse_from(["bvh2gltf", "inspect", "b.bvh", "--json", "--frames", "0,2"]).unwrap();
+        assert!(matches!(
+            cli.command,
+            Some(Command::Inspect { json: true, frames: Some(FrameSelection::List(ref f)), .. }) if f == &[0, 2]
+        ));
+        assert!(Cli::try_parse_from(["bvh2gltf", "a.obj", "b.bvh"]).is_err());
+        assert!(Cli::try_parse_from(["bvh2gltf", "inspect", "b.bvh", "--frames", "x"]).is_err());
+    }
+}

@@ -1,0 +1,5 @@
+//! Generators of test inputs whose truth is known exactly: a dancing humanoid BVH.
+//!
+//! Used for `samples/` (through `examples/make_samples.rs`), in tests and in benchmarks.
+
+pub mod dance;

@@ -1,0 +1,90 @@
+//! The binary: exit codes, text and JSON output of `inspect`.
+
+use crate::util::run;
+
+#[test]
+fn inspect_prints_a_summary() {
+    let out = run(&["inspect", "samples/dance.bvh"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("joints:          31 (7 End Sites)"), "{text}");
+    assert!(text.contains("frames:          240 (header: 240)"), "{text}");
+    assert!(text.contains("up axis:         +y"), "{text}");
+}
+
+#[test]
+fn inspect_json_has_the_fixed_keys() {
+    let out = run(&["inspect", "samples/dance.bvh", "--json", "--frames", "0,10,239"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["frame_count"], 240);
+    assert!((json["frame_time_secs"].as_f64().unwrap() - 1.0 / 60.0).abs() < 1e-6);
+    let poses = json["poses"].as_array().unwrap();
+    assert_eq!(poses.iter().map(|p| p["frame"].as_u64().unwrap()).collect::<Vec<_>>(), [0, 10, 239]);
+    let positions = poses[1]["positions"].as_object().unwrap();
+    assert_eq!(positions.len(), 31);
+    let hips = positions["Hips"].as_array().unwrap();
+    assert_eq!(hips.len(), 3);
+    // The root's position channels at frame 10 are its world position (zero OFFSET).
+    let frame10: Vec<f64> = std::fs::read_to_string(crate::util::root().join("samples/dance.bvh"))
+        .unwrap()
+        .lines()
+        .skip_while(|l| !l.starts_with("Frame Time"))
+        .nth(11)
+        .unwrap()
+        .split_whitespace()
+        .take(3)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    for (got, want) in hips.iter().zip(frame10) {
+        crate::assert_close!(got.as_f64().unwrap(), want, 1e-4);
+    }
+}
+
+#[test]
+fn frame_out_of_range_is_exit_2_with_the_range() {
+    let out = run(&["inspect", "samples/dance.bvh", "--frames", "0,240"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(
+        err.lines().next().unwrap(),
+        "bvh2gltf: error: frame 240 is out of range: the motion has 240 frames (0 to 239)"
+    );
+}
+
+#[test]
+fn missing_file_names_the_file() {
+    let out = run(&["inspect", "samples/no_such.bvh"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.starts_with("bvh2gltf: error: samples/no_such.bvh: "), "{err}");
+}
+
+#[test]
+fn bad_usage_is_exit_2() {
+    assert_eq!(run(&["samples/mannequin.obj", "samples/dance.bvh"]).status.code(), Some(2));
+    assert_eq!(run(&["inspect"]).status.code(), Some(2));
+    assert_eq!(run(&["inspect", "samples/dance.bvh", "--frames", "1-x"]).status.code(), Some(2));
+}
+
+/// A hand-made file whose non-root position channels sit at their OFFSETs in the first frame
+/// is read as absolute translations; forcing the other reading moves the joint.
+#[test]
+fn absolute_position_channels_are_detected() {
+    let file = "tests/data/absolute_positions.bvh";
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["inspect", file, "--json", "--frames", "1"];
+        args.extend_from_slice(extra);
+        let out = run(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let auto = json(&[]);
+    assert_eq!(auto["position_reading"]["reading"], "absolute");
+    assert_eq!(auto["position_reading"]["at_offset"], 2);
+    // Frame 1: Spine's y channel is 12 (replaces the OFFSET's 10); the root is at y = 90.
+    let spine = &auto["poses"][0]["positions"]["Spine"];
+    assert_eq!(spine, &serde_json::json!([0.0, 102.0, 0.0]));
+    let added = json(&["--position-reading", "displacement"]);
+    assert_eq!(added["poses"][0]["positions"]["Spine"], serde_json::json!([0.0, 112.0, 0.0]));
+}

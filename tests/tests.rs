@@ -1,0 +1,14 @@
+//! Integration tests, one binary. Modules by theme:
+//! - `cli`: the real binary, its exit codes, its output.
+//! - `bad_inputs`: every file under `tests/bad/` fails with its expected message.
+//! - `truncated`: cut and corrupted inputs end in `Ok` or a clean error, never a panic.
+//! - `corpus`: the real files of `BVH2GLTF_CORPUS` read with the facts their README states.
+//! - `threejs`: world positions agree with three.js's BVHLoader.
+
+mod util;
+
+mod bad_inputs;
+mod cli;
+mod corpus;
+mod threejs;
+mod truncated;
