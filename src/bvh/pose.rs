@@ -7,7 +7,7 @@
 
 use glam::{Quat, Vec3};
 
-use super::{Bvh, Channel, Joint, PositionReading};
+use super::{Axis, Bvh, Channel, Joint, PositionReading};
 
 /// A rigid transform: rotate, then translate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,7 +26,7 @@ impl Transform {
     pub fn mul(&self, other: &Transform) -> Transform {
         Transform {
             translation: self.translation + self.rotation * other.translation,
-            rotation: (self.rotation * other.rotation).normalize(),
+            rotation: self.rotation * other.rotation,
         }
     }
 
@@ -51,7 +51,12 @@ pub fn local_rotation(channels: &[Channel], values_deg: &[f32]) -> Quat {
     let mut rotation = Quat::IDENTITY;
     for (channel, &value) in channels.iter().zip(values_deg) {
         if let Channel::Rotation(axis) = channel {
-            rotation *= Quat::from_axis_angle(axis.unit(), value.to_radians());
+            let angle = value.to_radians();
+            rotation *= match axis {
+                Axis::X => Quat::from_rotation_x(angle),
+                Axis::Y => Quat::from_rotation_y(angle),
+                Axis::Z => Quat::from_rotation_z(angle),
+            };
         }
     }
     rotation
@@ -110,7 +115,7 @@ pub fn end_site_positions(bvh: &Bvh, world: &[Transform]) -> Vec<Vec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bvh::{parse_str, Axis};
+    use crate::bvh::parse_str;
     use glam::Mat3;
 
     fn matrix(axis: Axis, deg: f32) -> Mat3 {
