@@ -4,7 +4,7 @@ use std::path::Path;
 
 fn main() -> std::io::Result<()> {
     let samples = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples");
-    std::fs::write(samples.join("dance.bvh"), bvh2gltf::synth::dance::bvh(4.0, 60, 120.0))?;
+    std::fs::write(samples.join("dance.bvh"), bvh2gltf::synth::dance::sample())?;
     println!("wrote {}", samples.join("dance.bvh").display());
     Ok(())
 }

@@ -88,3 +88,10 @@ fn absolute_position_channels_are_detected() {
     let added = json(&["--position-reading", "displacement"]);
     assert_eq!(added["poses"][0]["positions"]["Spine"], serde_json::json!([0.0, 112.0, 0.0]));
 }
+
+/// `samples/dance.bvh` is exactly what the generator writes.
+#[test]
+fn committed_dance_sample_is_the_generators_output() {
+    let committed = std::fs::read_to_string(crate::util::root().join("samples/dance.bvh")).unwrap();
+    assert!(committed == bvh2gltf::synth::dance::sample(), "run `cargo run --example make_samples`");
+}

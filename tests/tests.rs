@@ -5,6 +5,9 @@
 //! - `corpus`: the real files of `BVH2GLTF_CORPUS` read with the facts their README states.
 //! - `threejs`: world positions agree with three.js's BVHLoader.
 
+// Tests may unwrap: a failure is the test failing, with the value shown.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 mod util;
 
 mod bad_inputs;

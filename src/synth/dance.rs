@@ -109,6 +109,11 @@ fn root_position(p: f32, t: f32) -> [f32; 3] {
     ]
 }
 
+/// `samples/dance.bvh`: four seconds at 60 fps, 120 steps per minute.
+pub fn sample() -> String {
+    bvh(4.0, 60, 120.0)
+}
+
 /// Writes the dance as BVH text: `seconds` long at `fps` frames per second, with `bpm`
 /// steps per minute.
 pub fn bvh(seconds: f32, fps: u32, bpm: f32) -> String {
