@@ -46,6 +46,33 @@ pub enum Error {
         /// What is wrong there.
         kind: crate::bvh::ParseErrorKind,
     },
+    /// An OBJ file is malformed (`tobj` gives no line; `line` is found where it can be).
+    #[error("{}{}: could not read the OBJ: {source}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Obj {
+        /// The file.
+        path: PathBuf,
+        /// The line at fault, when it could be found.
+        line: Option<usize>,
+        /// What `tobj` said.
+        source: tobj::LoadError,
+    },
+    /// A mesh parsed but breaks an invariant (no faces, indices out of range, non-finite
+    /// positions).
+    #[error("{}: {problem}", path.display())]
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with the expected and the found.
+        problem: String,
+    },
+    /// The mesh is not what the stage needs (for example not a standing human).
+    #[error("{}: {problem}", path.display())]
+    Body {
+        /// The file.
+        path: PathBuf,
+        /// What was looked for and not found.
+        problem: String,
+    },
     /// The request itself is wrong (for example a frame number past the end of the motion).
     #[error("{0}")]
     Usage(String),

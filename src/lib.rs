@@ -16,6 +16,8 @@
 //! - BVH rotation channels compose in listed order: `Zrotation Xrotation Yrotation` is
 //!   `Rz * Rx * Ry`.
 
+/// The body: OBJ intake, pieces, orientation, slicing and measurement.
+pub mod body;
 /// Generated inputs with known truth: a dancing humanoid BVH.
 pub mod synth;
 /// The drive skeleton: BVH reading, posing and analysis.
@@ -24,7 +26,26 @@ pub mod bvh;
 pub mod error;
 /// `inspect`: BVH summaries and posed frames.
 pub mod inspect;
+/// `measure`: a scan found, oriented and measured.
+pub mod scan;
 /// Units and axes: the one module that converts them.
 pub mod space;
 
 pub use error::{Error, Location, Result};
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// failed write leaves no partial file at `path`.
+///
+/// # Errors
+/// [`Error::Io`] naming `path`.
+pub fn atomic_write(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    let io = |source| Error::Io { path: path.into(), source };
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}

@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+use bvh2gltf::body::orient::Given;
 use bvh2gltf::bvh::PositionReading;
+use bvh2gltf::space::{SignedAxis, Units};
 use bvh2gltf::inspect::{self, FrameSelection};
 
 /// Turns a 3D body scan and a BVH motion capture into a skinned, animated glTF 2.0 file.
@@ -45,6 +47,21 @@ enum Command {
     Measure {
         /// The body scan (OBJ).
         scan: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// The scan's length unit, instead of guessing: m, dm, cm, mm or in.
+        #[arg(long)]
+        units: Option<Units>,
+        /// The scan's up axis, instead of guessing: +y, -z, ...
+        #[arg(long, allow_hyphen_values = true)]
+        up: Option<SignedAxis>,
+        /// The axis the body faces, instead of guessing.
+        #[arg(long, allow_hyphen_values = true)]
+        front: Option<SignedAxis>,
+        /// Also write the skeleton, in the scan's coordinates, as OBJ lines and markers.
+        #[arg(long, value_name = "OUT.obj")]
+        skeleton: Option<PathBuf>,
     },
     /// Verify a written glTF file with the reference skinner.
     Check {
@@ -101,7 +118,23 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Some(Command::Measure { .. }) => Err(not_yet("measure")),
+        Some(Command::Measure { scan, json, units, up, front, skeleton }) => {
+            let survey = bvh2gltf::scan::survey(&scan, Given { up, front, units })?;
+            for w in &survey.warnings {
+                eprintln!("bvh2gltf: warning: {}: {w}", scan.display());
+            }
+            if let Some(out) = skeleton {
+                bvh2gltf::scan::write_skeleton(&survey, &out)?;
+            }
+            if json {
+                let text = serde_json::to_string_pretty(&survey)
+                    .map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))?;
+                println!("{text}");
+            } else {
+                print!("{}", survey.to_text());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Some(Command::Check { .. }) => Err(not_yet("check")),
         None => Err(not_yet("the conversion")),
     }

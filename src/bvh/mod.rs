@@ -21,6 +21,7 @@ mod parse;
 pub mod pose;
 
 pub use analyze::PositionReading;
+pub use crate::space::Axis;
 pub use parse::{parse_reader, parse_str};
 
 /// Index of a joint in [`Bvh::joints`]. Joints are stored in file order, so a parent always
@@ -32,46 +33,6 @@ impl JointId {
     /// The index into [`Bvh::joints`].
     pub fn index(self) -> usize {
         usize::from(self.0)
-    }
-}
-
-/// A coordinate axis of the file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Axis {
-    /// The file's x axis.
-    X,
-    /// The file's y axis.
-    Y,
-    /// The file's z axis.
-    Z,
-}
-
-impl Axis {
-    /// The unit vector along this axis.
-    pub fn unit(self) -> Vec3 {
-        match self {
-            Axis::X => Vec3::X,
-            Axis::Y => Vec3::Y,
-            Axis::Z => Vec3::Z,
-        }
-    }
-
-    /// The component of `v` along this axis.
-    pub fn of(self, v: Vec3) -> f32 {
-        match self {
-            Axis::X => v.x,
-            Axis::Y => v.y,
-            Axis::Z => v.z,
-        }
-    }
-
-    /// Lower-case name: `x`, `y` or `z`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Axis::X => "x",
-            Axis::Y => "y",
-            Axis::Z => "z",
-        }
     }
 }
 

@@ -1,0 +1,127 @@
+//! Connected components of a mesh, with coincident vertices welded, so that an unwelded
+//! flat-shaded scan is one piece and eyes, teeth, hair and fragments are pieces of their own.
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+
+use super::BodyMesh;
+
+/// The pieces of a mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Components {
+    /// Per vertex of the mesh, its welded representative (the first vertex at its position).
+    pub weld: Vec<u32>,
+    /// Per vertex, the index of its piece in `pieces`; `u32::MAX` for a vertex no face uses.
+    pub of_vertex: Vec<u32>,
+    /// The pieces, largest (by bounding-box diagonal) first.
+    pub pieces: Vec<Piece>,
+}
+
+/// One connected piece.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piece {
+    /// Vertices in it.
+    pub vertex_count: usize,
+    /// Triangles in it.
+    pub triangle_count: usize,
+    /// Bounding box, file units.
+    pub min: Vec3,
+    /// Bounding box, file units.
+    pub max: Vec3,
+    /// The group (OBJ `o`/`g`) most of its triangles belong to, when the file has groups.
+    pub group: Option<String>,
+}
+
+impl Piece {
+    /// Length of the bounding-box diagonal.
+    pub fn diagonal(&self) -> f32 {
+        (self.max - self.min).length()
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let up = parent[parent[i as usize] as usize];
+        parent[i as usize] = up;
+        i = up;
+    }
+    i
+}
+
+/// Welds coincident vertices and finds the connected pieces.
+pub fn find_components(mesh: &BodyMesh) -> Components {
+    let n = mesh.positions.len();
+    let mut first_at: HashMap<[u32; 3], u32> = HashMap::with_capacity(n);
+    let weld: Vec<u32> = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| *first_at.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(i as u32))
+        .collect();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for tri in &mesh.triangles {
+        let a = find(&mut parent, weld[tri[0] as usize]);
+        for &v in &tri[1..] {
+            let b = find(&mut parent, weld[v as usize]);
+            if a != b {
+                parent[b as usize] = a;
+            }
+        }
+    }
+    let mut used = vec![false; n];
+    for tri in &mesh.triangles {
+        for &v in tri {
+            used[v as usize] = true;
+        }
+    }
+    let mut root_piece: HashMap<u32, usize> = HashMap::new();
+    let mut pieces: Vec<Piece> = Vec::new();
+    let mut of_vertex = vec![u32::MAX; n];
+    for v in 0..n {
+        if !used[v] {
+            continue;
+        }
+        let root = find(&mut parent, weld[v]);
+        let next = pieces.len();
+        let k = *root_piece.entry(root).or_insert(next);
+        if k == pieces.len() {
+            let p = mesh.positions[v];
+            pieces.push(Piece { vertex_count: 0, triangle_count: 0, min: p, max: p, group: None });
+        }
+        let piece = &mut pieces[k];
+        piece.vertex_count += 1;
+        piece.min = piece.min.min(mesh.positions[v]);
+        piece.max = piece.max.max(mesh.positions[v]);
+        of_vertex[v] = k as u32;
+    }
+    for tri in &mesh.triangles {
+        pieces[of_vertex[tri[0] as usize] as usize].triangle_count += 1;
+    }
+    let mut group_votes: Vec<HashMap<usize, usize>> = vec![HashMap::new(); pieces.len()];
+    for (g, group) in mesh.groups.iter().enumerate() {
+        for tri in mesh.triangles.iter().skip(group.first_triangle).take(group.triangle_count) {
+            *group_votes[of_vertex[tri[0] as usize] as usize].entry(g).or_default() += 1;
+        }
+    }
+    for (piece, votes) in pieces.iter_mut().zip(&group_votes) {
+        let best = votes.iter().max_by_key(|(g, c)| (**c, std::cmp::Reverse(**g)));
+        piece.group = best.map(|(g, _)| mesh.groups[*g].name.clone()).filter(|n| !n.is_empty());
+    }
+    // Largest first; the order is total, so the result does not depend on hashing.
+    let mut order: Vec<usize> = (0..pieces.len()).collect();
+    order.sort_by(|&a, &b| {
+        pieces[b].diagonal().total_cmp(&pieces[a].diagonal()).then(pieces[b].vertex_count.cmp(&pieces[a].vertex_count)).then(a.cmp(&b))
+    });
+    let mut rank = vec![0u32; pieces.len()];
+    for (r, &k) in order.iter().enumerate() {
+        rank[k] = r as u32;
+    }
+    for c in &mut of_vertex {
+        if *c != u32::MAX {
+            *c = rank[*c as usize];
+        }
+    }
+    let pieces = order.into_iter().map(|k| pieces[k].clone()).collect();
+    Components { weld, of_vertex, pieces }
+}

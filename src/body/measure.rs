@@ -1,0 +1,545 @@
+//! The body skeleton by measurement (DESIGN §2, the paper's §1.2).
+//!
+//! Takes the body in scene space (metres, +Y up, facing +Z, feet on y = 0). Slices it into
+//! horizontal contours, finds the landmarks where contours split and where girth is
+//! smallest (crotch, armpits, neck), segments the skin into head, torso, arms and legs, and
+//! places each joint at the centre of a contour at its anthropometric position: horizontal
+//! slices for the trunk and legs, slices across the limb's own axis for the arms.
+
+use std::collections::BTreeMap;
+
+use glam::{Vec2, Vec3};
+use serde::Serialize;
+
+use super::slice::{self, Contour, Plane, Section};
+
+/// Horizontal slices through the body: about 4 mm apart on an adult.
+const SLICES: usize = 400;
+
+/// Anthropometric positions as fractions of stature (after Drillis and Contini's segment
+/// proportions, checked against the corpus's rigged bodies).
+mod fraction {
+    /// Hip joint centre height.
+    pub const HIP: f32 = 0.530;
+    /// Knee joint centre height.
+    pub const KNEE: f32 = 0.285;
+    /// Ankle joint centre height.
+    pub const ANKLE: f32 = 0.050;
+    /// Shin height where the two legs are first told apart.
+    pub const SHIN: f32 = 0.12;
+    /// Shoulder (glenohumeral) joint centre height.
+    pub const SHOULDER: f32 = 0.812;
+    /// How far in from the torso's side at the armpit the shoulder joint lies.
+    pub const SHOULDER_INSET: f32 = 0.010;
+    /// Elbow, as a fraction of the shoulder-to-fingertip distance.
+    pub const ELBOW: f32 = 0.40;
+    /// Wrist, as a fraction of the shoulder-to-fingertip distance.
+    pub const WRIST: f32 = 0.745;
+    /// Ball of the foot, as a fraction of heel-to-toe length.
+    pub const BALL: f32 = 0.74;
+}
+
+/// The body's parts, as the skin is segmented.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Part {
+    /// Above the neck.
+    Head,
+    /// Between the crotch, the armpits and the neck.
+    Torso,
+    /// The body's left arm (+x).
+    LeftArm,
+    /// The body's right arm (-x).
+    RightArm,
+    /// The body's left leg (+x).
+    LeftLeg,
+    /// The body's right leg (-x).
+    RightLeg,
+}
+
+/// The pose the arms were found in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Pose {
+    /// Arms within 25 degrees of horizontal.
+    #[serde(rename = "T")]
+    T,
+    /// Arms 25 to 65 degrees below horizontal.
+    #[serde(rename = "A")]
+    A,
+    /// Arms more than 65 degrees below horizontal.
+    #[serde(rename = "arms-down")]
+    ArmsDown,
+}
+
+/// The joints, with the glTF VRM humanoid names, and each one's parent.
+pub const JOINTS: [(&str, Option<&str>); 26] = [
+    ("hips", None),
+    ("spine", Some("hips")),
+    ("chest", Some("spine")),
+    ("neck", Some("chest")),
+    ("head", Some("neck")),
+    ("headTop", Some("head")),
+    ("leftShoulder", Some("chest")),
+    ("leftUpperArm", Some("leftShoulder")),
+    ("leftLowerArm", Some("leftUpperArm")),
+    ("leftHand", Some("leftLowerArm")),
+    ("leftHandTip", Some("leftHand")),
+    ("rightShoulder", Some("chest")),
+    ("rightUpperArm", Some("rightShoulder")),
+    ("rightLowerArm", Some("rightUpperArm")),
+    ("rightHand", Some("rightLowerArm")),
+    ("rightHandTip", Some("rightHand")),
+    ("leftUpperLeg", Some("hips")),
+    ("leftLowerLeg", Some("leftUpperLeg")),
+    ("leftFoot", Some("leftLowerLeg")),
+    ("leftToes", Some("leftFoot")),
+    ("leftToeTip", Some("leftToes")),
+    ("rightUpperLeg", Some("hips")),
+    ("rightLowerLeg", Some("rightUpperLeg")),
+    ("rightFoot", Some("rightLowerLeg")),
+    ("rightToes", Some("rightFoot")),
+    ("rightToeTip", Some("rightToes")),
+];
+
+/// Heights of the landmarks, metres above the floor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Landmarks {
+    /// Where the two leg contours become one torso contour.
+    pub crotch_m: f32,
+    /// Where the arms leave the torso.
+    pub armpit_m: f32,
+    /// The narrowest section between the shoulders and the head.
+    pub neck_m: f32,
+}
+
+/// Body measurements an apparel user expects, metres.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measurements {
+    /// Floor to the top of the head.
+    pub stature_m: f32,
+    /// Between the outer edges of the shoulder joints (joint distance plus one upper-arm
+    /// thickness).
+    pub shoulder_width_m: f32,
+    /// Torso girth just below the armpits.
+    pub chest_girth_m: f32,
+    /// Smallest torso girth between hips and chest.
+    pub waist_girth_m: f32,
+    /// Largest torso girth between the crotch and the waist.
+    pub hip_girth_m: f32,
+    /// Crotch height.
+    pub inseam_m: f32,
+    /// Shoulder joint to wrist, through the elbow (mean of both arms).
+    pub arm_length_m: f32,
+    /// Hip joint to ankle, through the knee (mean of both legs).
+    pub leg_length_m: f32,
+    /// Every bone: `"parent-child"` to length.
+    pub segments_m: BTreeMap<String, f32>,
+}
+
+/// What measurement finds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measured {
+    /// The arms' pose.
+    pub pose: Pose,
+    /// Landmark heights.
+    pub landmarks: Landmarks,
+    /// The measurements.
+    pub measurements: Measurements,
+    /// Joint positions in scene space, in [`JOINTS`] order.
+    pub joints: Vec<(&'static str, Vec3)>,
+    /// Per vertex of the mesh, its part (`None` for vertices not in the body).
+    #[serde(skip)]
+    pub parts: Vec<Option<Part>>,
+}
+
+impl Measured {
+    /// The position of a joint by name.
+    pub fn joint(&self, name: &str) -> Option<Vec3> {
+        self.joints.iter().find(|(n, _)| *n == name).map(|(_, p)| *p)
+    }
+}
+
+/// The slices and what was found in them.
+struct Slices {
+    dy: f32,
+    sections: Vec<Section>,
+}
+
+impl Slices {
+    fn index(&self, y: f32) -> usize {
+        ((y / self.dy - 0.5).round().max(0.0) as usize).min(self.sections.len() - 1)
+    }
+    fn y(&self, k: usize) -> f32 {
+        (k as f32 + 0.5) * self.dy
+    }
+}
+
+/// The contour that spans `x` (the first, i.e. largest, of several), else the one whose
+/// centre is nearest.
+fn spanning(contours: &[Contour], x: f32) -> Option<&Contour> {
+    contours.iter().find(|c| c.spans(x, 0.0)).or_else(|| {
+        contours.iter().min_by(|a, b| (a.centre().x - x).abs().total_cmp(&(b.centre().x - x).abs()))
+    })
+}
+
+fn to_3d(c: &Contour, y: f32) -> Vec3 {
+    let m = c.centre();
+    Vec3::new(m.x, y, m.y)
+}
+
+/// Measures a body. `positions` are in scene space; `triangles` are the body's only;
+/// `weld` maps each vertex to its welded representative.
+///
+/// # Errors
+/// A sentence naming what was looked for and not found.
+pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Result<Measured, String> {
+    let mut in_body = vec![false; positions.len()];
+    for t in triangles {
+        for &v in t {
+            in_body[v as usize] = true;
+        }
+    }
+    let height = positions
+        .iter()
+        .zip(&in_body)
+        .filter(|(_, b)| **b)
+        .map(|(p, _)| p.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    if !(height > 0.0) {
+        return Err("expected a body with height, found none".into());
+    }
+    let dy = height / SLICES as f32;
+    let ys: Vec<f32> = (0..SLICES).map(|k| (k as f32 + 0.5) * dy).collect();
+    let slices = Slices { dy, sections: slice::horizontal(positions, weld, triangles, &ys) };
+
+    let legs = track_legs(&slices, height)?;
+    let crotch_k = legs.crotch;
+    let crotch_y = slices.y(crotch_k) - dy / 2.0;
+    let central: Vec<Option<&Contour>> =
+        slices.sections.iter().map(|s| spanning(&s.contours, 0.0)).collect();
+    let neck_k = (slices.index(0.75 * height)..=slices.index(0.95 * height))
+        .filter_map(|k| central[k].map(|c| (k, c.girth)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k)
+        .ok_or("expected a neck between 75% and 95% of the height, found no section there")?;
+    let neck_y = slices.y(neck_k);
+    let armpit_k = find_armpits(&slices, &central, crotch_k, neck_k, height)?;
+    let armpit_y = slices.y(armpit_k) + dy / 2.0;
+    let torso_at_armpit = central[armpit_k].ok_or("expected a torso at the armpits, found none")?.clone();
+
+    let tol = 0.004 * height;
+    let parts: Vec<Option<Part>> = positions
+        .iter()
+        .zip(&in_body)
+        .map(|(p, &inside)| {
+            inside.then(|| classify(*p, &slices, &central, &legs, crotch_y, armpit_y, neck_y, &torso_at_armpit, tol))
+        })
+        .collect();
+
+    let mut joints: BTreeMap<&'static str, Vec3> = BTreeMap::new();
+    // Trunk.
+    let centre_at = |y: f32| central[slices.index(y)].map(|c| to_3d(c, y));
+    let hip_y = fraction::HIP * height;
+    let leg_at = |side: usize, y: f32| -> Option<Vec3> {
+        let k = slices.index(y);
+        let c = legs.contours.get(k).and_then(|pair| pair[side].clone()).or_else(|| {
+            // Below the shin the feet are found by side.
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            slices.sections[k].contours.iter().find(|c| c.centre().x * sign > 0.0).cloned()
+        })?;
+        Some(to_3d(&c, y))
+    };
+    for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
+        let below_crotch = crotch_y - 0.02 * height;
+        let thigh = leg_at(side, below_crotch).ok_or("expected a thigh below the crotch, found none")?;
+        joints.insert(leg_name(prefix, "UpperLeg"), Vec3::new(thigh.x, hip_y.max(crotch_y), thigh.z));
+        let knee = leg_at(side, fraction::KNEE * height).ok_or("expected a knee, found no leg section")?;
+        joints.insert(leg_name(prefix, "LowerLeg"), knee);
+        let ankle = leg_at(side, fraction::ANKLE * height).ok_or("expected an ankle, found no leg section")?;
+        joints.insert(leg_name(prefix, "Foot"), ankle);
+        let part = if side == 0 { Part::LeftLeg } else { Part::RightLeg };
+        let (toes, tip) = foot(positions, &parts, part, height).ok_or("expected a foot on the floor, found none")?;
+        joints.insert(leg_name(prefix, "Toes"), toes);
+        joints.insert(leg_name(prefix, "ToeTip"), tip);
+    }
+    let hips_y = hip_y + 0.015 * height;
+    let hips = centre_at(hips_y).ok_or("expected a pelvis section, found none")?;
+    joints.insert("hips", hips);
+    let neck_base = neck_y - 0.01 * height;
+    joints.insert("spine", centre_at(hips_y + 0.35 * (neck_base - hips_y)).ok_or("no spine section")?);
+    joints.insert("chest", centre_at(hips_y + 0.70 * (neck_base - hips_y)).ok_or("no chest section")?);
+    joints.insert("neck", centre_at(neck_base).ok_or("no neck section")?);
+    joints.insert("head", centre_at(neck_y + 0.05 * height).ok_or("no head section")?);
+    let top = slices.sections.last().and_then(|s| s.contours.first()).map(|c| c.centre()).unwrap_or(Vec2::ZERO);
+    joints.insert("headTop", Vec3::new(top.x, height, top.y));
+
+    // Arms.
+    let mut angles = Vec::new();
+    let mut upper_arm_thickness = Vec::new();
+    for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
+        let sign = if side == 0 { 1.0 } else { -1.0 };
+        let part = if side == 0 { Part::LeftArm } else { Part::RightArm };
+        let edge = if side == 0 { torso_at_armpit.max.x } else { torso_at_armpit.min.x };
+        let shoulder_joint = Vec3::new(
+            edge - sign * fraction::SHOULDER_INSET * height,
+            (fraction::SHOULDER * height).max(armpit_y + 0.01 * height),
+            torso_at_armpit.centre().y,
+        );
+        let arm = Arm::new(positions, triangles, &parts, part)
+            .ok_or_else(|| format!("expected a {prefix} arm, found too few vertices lateral to the torso"))?;
+        let tip = arm.farthest_from(positions, shoulder_joint);
+        let along = |f: f32| arm.centre_across(positions, weld, shoulder_joint, tip, f);
+        let elbow = along(fraction::ELBOW).ok_or_else(|| format!("expected a {prefix} elbow, found no arm section"))?;
+        let wrist = along(fraction::WRIST).ok_or_else(|| format!("expected a {prefix} wrist, found no arm section"))?;
+        if let Some(t) = arm.thickness_across(positions, weld, shoulder_joint, tip, 0.15) {
+            upper_arm_thickness.push(t);
+        }
+        let d = wrist - shoulder_joint;
+        angles.push((-d.y).atan2(Vec2::new(d.x, d.z).length()).to_degrees());
+        let clavicle_y = neck_y - 0.04 * height;
+        let clavicle = centre_at(clavicle_y).unwrap_or(Vec3::new(0.0, clavicle_y, 0.0));
+        joints.insert(leg_name(prefix, "Shoulder"), Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z));
+        joints.insert(leg_name(prefix, "UpperArm"), shoulder_joint);
+        joints.insert(leg_name(prefix, "LowerArm"), elbow);
+        joints.insert(leg_name(prefix, "Hand"), wrist);
+        joints.insert(leg_name(prefix, "HandTip"), tip);
+    }
+    let angle = angles.iter().sum::<f32>() / angles.len().max(1) as f32;
+    let pose = if angle < 25.0 {
+        Pose::T
+    } else if angle < 65.0 {
+        Pose::A
+    } else {
+        Pose::ArmsDown
+    };
+
+    let joints: Vec<(&'static str, Vec3)> =
+        JOINTS.iter().map(|(name, _)| (*name, joints.get(name).copied().unwrap_or(Vec3::ZERO))).collect();
+    let get = |n: &str| joints.iter().find(|(j, _)| *j == n).map_or(Vec3::ZERO, |(_, p)| *p);
+    let segments_m: BTreeMap<String, f32> = JOINTS
+        .iter()
+        .filter_map(|(child, parent)| parent.map(|p| (format!("{p}-{child}"), get(p).distance(get(child)))))
+        .collect();
+    let limb = |names: [&str; 3]| get(names[0]).distance(get(names[1])) + get(names[1]).distance(get(names[2]));
+    let torso_girth = |from: f32, to: f32, pick_max: bool| {
+        let girths = (slices.index(from)..=slices.index(to)).filter_map(|k| central[k].map(|c| c.girth));
+        if pick_max {
+            girths.fold(0.0, f32::max)
+        } else {
+            girths.fold(f32::INFINITY, f32::min)
+        }
+    };
+    let waist_from = crotch_y + 0.1 * height;
+    let waist_to = (armpit_y - 0.08 * height).max(waist_from);
+    let measurements = Measurements {
+        stature_m: height,
+        shoulder_width_m: get("leftUpperArm").distance(get("rightUpperArm"))
+            + upper_arm_thickness.iter().sum::<f32>() / upper_arm_thickness.len().max(1) as f32,
+        chest_girth_m: central[slices.index(armpit_y - 0.03 * height)].map_or(0.0, |c| c.girth),
+        waist_girth_m: torso_girth(waist_from, waist_to, false),
+        hip_girth_m: torso_girth(crotch_y + 0.01 * height, waist_from, true),
+        inseam_m: crotch_y,
+        arm_length_m: (limb(["leftUpperArm", "leftLowerArm", "leftHand"])
+            + limb(["rightUpperArm", "rightLowerArm", "rightHand"]))
+            / 2.0,
+        leg_length_m: (limb(["leftUpperLeg", "leftLowerLeg", "leftFoot"])
+            + limb(["rightUpperLeg", "rightLowerLeg", "rightFoot"]))
+            / 2.0,
+        segments_m,
+    };
+    Ok(Measured {
+        pose,
+        landmarks: Landmarks { crotch_m: crotch_y, armpit_m: armpit_y, neck_m: neck_y },
+        measurements,
+        joints,
+        parts,
+    })
+}
+
+fn leg_name(prefix: &str, joint: &str) -> &'static str {
+    JOINTS
+        .iter()
+        .map(|(n, _)| *n)
+        .find(|n| n.strip_prefix(prefix).is_some_and(|rest| rest == joint))
+        .unwrap_or("hips")
+}
+
+/// The two legs from the shins up to the crotch.
+struct Legs {
+    /// Per slice, the left and right leg contours (from the shin to below the crotch).
+    contours: Vec<[Option<Contour>; 2]>,
+    /// The first slice where the legs are one contour.
+    crotch: usize,
+}
+
+fn track_legs(slices: &Slices, height: f32) -> Result<Legs, String> {
+    let start = slices.index(fraction::SHIN * height);
+    let shin = &slices.sections[start].contours;
+    let side = |sign: f32| shin.iter().filter(|c| c.centre().x * sign > 0.0).max_by(|a, b| a.girth.total_cmp(&b.girth));
+    let (Some(left), Some(right)) = (side(1.0), side(-1.0)) else {
+        return Err(format!(
+            "expected two legs at {:.0}% of the height, found {} contours",
+            100.0 * fraction::SHIN,
+            shin.len()
+        ));
+    };
+    let mut contours: Vec<[Option<Contour>; 2]> = vec![[None, None]; slices.sections.len()];
+    let mut prev = [left.clone(), right.clone()];
+    contours[start] = [Some(left.clone()), Some(right.clone())];
+    let reach = 0.03 * height;
+    for k in start + 1..slices.sections.len() {
+        let here = &slices.sections[k].contours;
+        let pick = |p: &Contour| {
+            here.iter()
+                .enumerate()
+                .filter(|(_, c)| c.spans(p.centre().x, reach) && c.centre().distance(p.centre()) < 0.25 * height)
+                .max_by(|a, b| a.1.girth.total_cmp(&b.1.girth))
+                .map(|(i, _)| i)
+        };
+        let (Some(l), Some(r)) = (pick(&prev[0]), pick(&prev[1])) else {
+            return Err(format!("expected the legs to continue up to a crotch, lost them at {:.2} m", slices.y(k)));
+        };
+        if l == r || k as f32 * slices.dy > 0.65 * height {
+            return Ok(Legs { contours, crotch: k });
+        }
+        prev = [here[l].clone(), here[r].clone()];
+        contours[k] = [Some(here[l].clone()), Some(here[r].clone())];
+    }
+    Err("expected the legs to meet at a crotch, found they never do".into())
+}
+
+/// The armpit slice: scanning down from the shoulders, the first slice where arm contours
+/// stand apart on both sides of the torso, or where the torso narrows sharply (arms held out
+/// above it, as in a T-pose).
+fn find_armpits(
+    slices: &Slices,
+    central: &[Option<&Contour>],
+    crotch: usize,
+    neck: usize,
+    height: f32,
+) -> Result<usize, String> {
+    let shoulder_from = slices.index(slices.y(neck) - 0.15 * height);
+    let widest = (shoulder_from..=neck).filter_map(|k| central[k].map(|c| c.width())).fold(0.0, f32::max);
+    for k in (crotch + 1..=neck).rev() {
+        let Some(torso) = central[k] else { continue };
+        let contours = &slices.sections[k].contours;
+        let min_girth = 0.03 * height;
+        let left = contours.iter().any(|c| c.girth > min_girth && c.min.x > torso.max.x);
+        let right = contours.iter().any(|c| c.girth > min_girth && c.max.x < torso.min.x);
+        if k < neck.saturating_sub(2) && ((left && right) || torso.width() < 0.6 * widest) {
+            return Ok(k);
+        }
+    }
+    Err("expected arms that leave the torso below the shoulders, found none (are the arms pressed to the body?)".into())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn classify(
+    p: Vec3,
+    slices: &Slices,
+    central: &[Option<&Contour>],
+    legs: &Legs,
+    crotch_y: f32,
+    armpit_y: f32,
+    neck_y: f32,
+    torso_at_armpit: &Contour,
+    tol: f32,
+) -> Part {
+    let k = slices.index(p.y);
+    let lateral = |lo: f32, hi: f32, fallback: Part| {
+        if p.x > hi + tol {
+            Part::LeftArm
+        } else if p.x < lo - tol {
+            Part::RightArm
+        } else {
+            fallback
+        }
+    };
+    if p.y >= neck_y {
+        Part::Head
+    } else if p.y >= armpit_y {
+        lateral(torso_at_armpit.min.x, torso_at_armpit.max.x, Part::Torso)
+    } else if p.y >= crotch_y {
+        match central[k] {
+            Some(c) => lateral(c.min.x, c.max.x, Part::Torso),
+            None => Part::Torso,
+        }
+    } else {
+        match legs.contours.get(k) {
+            Some([Some(l), Some(r)]) => {
+                if l.spans(p.x, tol) {
+                    Part::LeftLeg
+                } else if r.spans(p.x, tol) {
+                    Part::RightLeg
+                } else {
+                    let inner = lateral(r.min.x, l.max.x, Part::Torso);
+                    match inner {
+                        Part::Torso if p.x >= 0.0 => Part::LeftLeg,
+                        Part::Torso => Part::RightLeg,
+                        arm => arm,
+                    }
+                }
+            }
+            _ if p.x >= 0.0 => Part::LeftLeg,
+            _ => Part::RightLeg,
+        }
+    }
+}
+
+/// The ball of the foot and the toe tip, from the leg's vertices near the floor.
+fn foot(positions: &[Vec3], parts: &[Option<Part>], part: Part, height: f32) -> Option<(Vec3, Vec3)> {
+    let sole: Vec<Vec3> = positions
+        .iter()
+        .zip(parts)
+        .filter(|(p, q)| **q == Some(part) && p.y < 0.04 * height)
+        .map(|(p, _)| *p)
+        .collect();
+    let tip = *sole.iter().max_by(|a, b| a.z.total_cmp(&b.z))?;
+    let heel = sole.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+    let ball_z = heel + fraction::BALL * (tip.z - heel);
+    let near: Vec<&Vec3> = sole.iter().filter(|p| (p.z - ball_z).abs() < 0.01 * height).collect();
+    let (lo, hi) = near.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+    let x = if lo <= hi { (lo + hi) / 2.0 } else { tip.x };
+    Some((Vec3::new(x, 0.02 * height, ball_z), tip))
+}
+
+/// One arm's vertices and triangles.
+struct Arm {
+    vertices: Vec<u32>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Arm {
+    fn new(positions: &[Vec3], triangles: &[[u32; 3]], parts: &[Option<Part>], part: Part) -> Option<Arm> {
+        let vertices: Vec<u32> =
+            (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
+        let triangles: Vec<[u32; 3]> =
+            triangles.iter().filter(|t| t.iter().all(|&v| parts[v as usize] == Some(part))).copied().collect();
+        (vertices.len() >= 8 && !triangles.is_empty()).then_some(Arm { vertices, triangles })
+    }
+
+    fn farthest_from(&self, positions: &[Vec3], from: Vec3) -> Vec3 {
+        self.vertices
+            .iter()
+            .map(|&v| positions[v as usize])
+            .max_by(|a, b| a.distance_squared(from).total_cmp(&b.distance_squared(from)))
+            .unwrap_or(from)
+    }
+
+    /// The section across the shoulder-to-tip axis at fraction `f` of the way, and the
+    /// contour nearest the axis.
+    fn section_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<(Plane, Contour)> {
+        let plane = Plane::across(from.lerp(to, f), to - from);
+        let s = slice::section(positions, weld, &self.triangles, plane);
+        let c = s.contours.into_iter().min_by(|a, b| a.centre().length().total_cmp(&b.centre().length()))?;
+        Some((plane, c))
+    }
+
+    fn centre_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<Vec3> {
+        self.section_across(positions, weld, from, to, f).map(|(plane, c)| plane.to_3d(c.centre()))
+    }
+
+    fn thickness_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<f32> {
+        self.section_across(positions, weld, from, to, f).map(|(_, c)| c.girth / std::f32::consts::PI)
+    }
+}

@@ -1,0 +1,78 @@
+//! The body: a scan read from OBJ, its connected components, its orientation and units, and
+//! the skeleton found in it by measurement (DESIGN §2).
+//!
+//! [`obj::read`] gives a [`BodyMesh`] in the file's units and axes; [`components`] finds its
+//! pieces; [`orient`] finds its units, up and front, which [`crate::space`] applies;
+//! [`measure`] slices the normalised body into contours and places the joints.
+
+use std::path::{Path, PathBuf};
+
+use glam::{Vec2, Vec3};
+
+use crate::error::{Error, Result};
+
+pub mod components;
+pub mod measure;
+pub mod obj;
+pub mod orient;
+pub mod slice;
+
+/// A named run of triangles (an OBJ `o` or `g` group).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Group {
+    /// The group's name, as written.
+    pub name: String,
+    /// Index of its first triangle in [`BodyMesh::triangles`].
+    pub first_triangle: usize,
+    /// How many triangles it has.
+    pub triangle_count: usize,
+}
+
+/// A triangle mesh as read, in the file's units and axes.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BodyMesh {
+    /// Positions in the order of the file's `v` lines. Invariant: finite.
+    pub positions: Vec<Vec3>,
+    /// Triangles as indices into `positions`. Invariant: every index `< positions.len()`.
+    pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates, as read.
+    pub texcoords: Vec<Vec2>,
+    /// Per-triangle indices into `texcoords`; empty when the file has none, `u32::MAX` for a
+    /// triangle of a group without them.
+    pub triangle_texcoords: Vec<[u32; 3]>,
+    /// Normals, as read.
+    pub normals: Vec<Vec3>,
+    /// Per-triangle indices into `normals`, as `triangle_texcoords`.
+    pub triangle_normals: Vec<[u32; 3]>,
+    /// The `o`/`g` groups in file order.
+    pub groups: Vec<Group>,
+    /// The first material's `map_Kd`, resolved against the OBJ's folder.
+    pub texture: Option<PathBuf>,
+    /// `v` lines that no face uses.
+    pub unreferenced_vertices: usize,
+    /// Extra vertices a single-index mesh needs for UV and normal seams.
+    pub split_vertices: usize,
+    /// Oddities the reader accepted.
+    pub warnings: Vec<String>,
+}
+
+impl BodyMesh {
+    /// Checks the invariants: at least one triangle, indices in range, finite positions.
+    ///
+    /// # Errors
+    /// [`Error::Mesh`] naming the first problem.
+    pub fn sanity_check(&self, path: &Path) -> Result<()> {
+        let problem = |p: String| Err(Error::Mesh { path: path.into(), problem: p });
+        if self.triangles.is_empty() {
+            return problem("expected at least one face with three or more vertices, found none".into());
+        }
+        let n = self.positions.len();
+        if let Some((t, tri)) = self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
+            return problem(format!("face {} uses a vertex past the {n} vertices of the file ({tri:?})", t + 1));
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return problem(format!("expected finite vertex positions, found {:?} at vertex {}", self.positions[i], i + 1));
+        }
+        Ok(())
+    }
+}
