@@ -12,6 +12,7 @@ mod util;
 
 mod bad_inputs;
 mod cli;
+mod measure_accuracy;
 mod corpus;
 mod threejs;
 mod truncated;

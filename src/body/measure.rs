@@ -19,10 +19,14 @@ const SLICES: usize = 400;
 /// Anthropometric positions as fractions of stature (after Drillis and Contini's segment
 /// proportions, checked against the corpus's rigged bodies).
 mod fraction {
-    /// Hip joint centre height.
-    pub const HIP: f32 = 0.530;
-    /// Knee joint centre height.
-    pub const KNEE: f32 = 0.285;
+    /// Hip joint centre height, as a fraction of the crotch height. A human's hip joint lies
+    /// about a tenth of the crotch height above the crotch (MakeHuman's CMU rig: 1.12);
+    /// stylised figures put it at the top of the leg (the Khronos rigged figure: 0.96). This
+    /// value sits between, within 4% of stature of both references.
+    pub const HIP: f32 = 1.04;
+    /// Knee joint centre height, as a fraction of the crotch height (which follows the legs'
+    /// own length, so long or short legs are measured alike).
+    pub const KNEE: f32 = 0.565;
     /// Ankle joint centre height.
     pub const ANKLE: f32 = 0.050;
     /// Shin height where the two legs are first told apart.
@@ -239,7 +243,7 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     let mut joints: BTreeMap<&'static str, Vec3> = BTreeMap::new();
     // Trunk.
     let centre_at = |y: f32| central[slices.index(y)].map(|c| to_3d(c, y));
-    let hip_y = fraction::HIP * height;
+    let hip_y = fraction::HIP * crotch_y;
     let leg_at = |side: usize, y: f32| -> Option<Vec3> {
         let k = slices.index(y);
         let c = legs.contours.get(k).and_then(|pair| pair[side].clone()).or_else(|| {
@@ -252,8 +256,8 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
         let below_crotch = crotch_y - 0.02 * height;
         let thigh = leg_at(side, below_crotch).ok_or("expected a thigh below the crotch, found none")?;
-        joints.insert(leg_name(prefix, "UpperLeg"), Vec3::new(thigh.x, hip_y.max(crotch_y), thigh.z));
-        let knee = leg_at(side, fraction::KNEE * height).ok_or("expected a knee, found no leg section")?;
+        joints.insert(leg_name(prefix, "UpperLeg"), Vec3::new(thigh.x, hip_y, thigh.z));
+        let knee = leg_at(side, fraction::KNEE * crotch_y).ok_or("expected a knee, found no leg section")?;
         joints.insert(leg_name(prefix, "LowerLeg"), knee);
         let ankle = leg_at(side, fraction::ANKLE * height).ok_or("expected an ankle, found no leg section")?;
         joints.insert(leg_name(prefix, "Foot"), ankle);
@@ -287,6 +291,25 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
         );
         let arm = Arm::new(positions, triangles, &parts, part)
             .ok_or_else(|| format!("expected a {prefix} arm, found too few vertices lateral to the torso"))?;
+        let tip = arm.farthest_from(positions, shoulder_joint);
+        // The shoulder joint lies on the upper arm's own axis: extend the centre line of two
+        // sections near the arm's root back to the torso's side (or, for an arm that hangs,
+        // up to just above the armpit).
+        let shoulder_joint = match (
+            arm.centre_across(positions, weld, shoulder_joint, tip, 0.15),
+            arm.centre_across(positions, weld, shoulder_joint, tip, 0.30),
+        ) {
+            (Some(a), Some(b)) if (b - a).length() > 0.0 => {
+                let dir = (b - a).normalize();
+                let t = if dir.x.abs() > 0.5 {
+                    (shoulder_joint.x - a.x) / dir.x
+                } else {
+                    (armpit_y + 0.03 * height - a.y) / dir.y.min(-1e-3)
+                };
+                a + dir * t
+            }
+            _ => shoulder_joint,
+        };
         let tip = arm.farthest_from(positions, shoulder_joint);
         let along = |f: f32| arm.centre_across(positions, weld, shoulder_joint, tip, f);
         let elbow = along(fraction::ELBOW).ok_or_else(|| format!("expected a {prefix} elbow, found no arm section"))?;
@@ -419,14 +442,26 @@ fn find_armpits(
     height: f32,
 ) -> Result<usize, String> {
     let shoulder_from = slices.index(slices.y(neck) - 0.15 * height);
-    let widest = (shoulder_from..=neck).filter_map(|k| central[k].map(|c| c.width())).fold(0.0, f32::max);
-    for k in (crotch + 1..=neck).rev() {
+    let (widest_k, widest) = (shoulder_from..=neck)
+        .filter_map(|k| central[k].map(|c| (k, c.width())))
+        .fold((neck, 0.0), |best, (k, w)| if w > best.1 { (k, w) } else { best });
+    // Arms held out (T-pose, or nearly) make the shoulder section far wider than any torso;
+    // then the armpit is where the width drops. Otherwise the arms hang beside the torso and
+    // the armpit is where their contours stand apart from it.
+    let arms_out = widest > 0.6 * height;
+    for k in (crotch + 1..=widest_k).rev() {
         let Some(torso) = central[k] else { continue };
+        if arms_out {
+            if torso.width() < 0.6 * widest {
+                return Ok(k);
+            }
+            continue;
+        }
         let contours = &slices.sections[k].contours;
         let min_girth = 0.03 * height;
         let left = contours.iter().any(|c| c.girth > min_girth && c.min.x > torso.max.x);
         let right = contours.iter().any(|c| c.girth > min_girth && c.max.x < torso.min.x);
-        if k < neck.saturating_sub(2) && ((left && right) || torso.width() < 0.6 * widest) {
+        if left && right {
             return Ok(k);
         }
     }
@@ -513,8 +548,10 @@ impl Arm {
     fn new(positions: &[Vec3], triangles: &[[u32; 3]], parts: &[Option<Part>], part: Part) -> Option<Arm> {
         let vertices: Vec<u32> =
             (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
+        // Triangles with any vertex on the arm: a low-poly arm may be a few long faces whose
+        // shoulder ends lie on the torso.
         let triangles: Vec<[u32; 3]> =
-            triangles.iter().filter(|t| t.iter().all(|&v| parts[v as usize] == Some(part))).copied().collect();
+            triangles.iter().filter(|t| t.iter().any(|&v| parts[v as usize] == Some(part))).copied().collect();
         (vertices.len() >= 8 && !triangles.is_empty()).then_some(Arm { vertices, triangles })
     }
 
