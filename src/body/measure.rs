@@ -296,12 +296,12 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
         // sections near the arm's root back to the torso's side (or, for an arm that hangs,
         // up to just above the armpit).
         let shoulder_joint = match (
-            arm.centre_across(positions, weld, shoulder_joint, tip, 0.15),
-            arm.centre_across(positions, weld, shoulder_joint, tip, 0.30),
+            arm.centre_across(positions, weld, shoulder_joint, tip, 0.22),
+            arm.centre_across(positions, weld, shoulder_joint, tip, 0.36),
         ) {
             (Some(a), Some(b)) if (b - a).length() > 0.0 => {
                 let dir = (b - a).normalize();
-                let t = if dir.x.abs() > 0.5 {
+                let t = if dir.x.abs() > 0.15 {
                     (shoulder_joint.x - a.x) / dir.x
                 } else {
                     (armpit_y + 0.03 * height - a.y) / dir.y.min(-1e-3)
@@ -452,7 +452,16 @@ fn find_armpits(
     for k in (crotch + 1..=widest_k).rev() {
         let Some(torso) = central[k] else { continue };
         if arms_out {
-            if torso.width() < 0.6 * widest {
+            if torso.width() < 0.4 * widest {
+                // Below the arms the section still narrows through the underarm; the armpit
+                // is where it stops narrowing.
+                let mut k = k;
+                while k > crotch + 1 {
+                    match (central[k], central[k - 1]) {
+                        (Some(a), Some(b)) if b.width() < a.width() - 0.001 * height => k -= 1,
+                        _ => break,
+                    }
+                }
                 return Ok(k);
             }
             continue;
