@@ -13,6 +13,7 @@ mod util;
 mod bad_inputs;
 mod cli;
 mod measure_accuracy;
+mod measure_generated;
 mod corpus;
 mod threejs;
 mod truncated;

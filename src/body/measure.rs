@@ -32,7 +32,7 @@ mod fraction {
     /// Shin height where the two legs are first told apart.
     pub const SHIN: f32 = 0.12;
     /// Shoulder (glenohumeral) joint centre height.
-    pub const SHOULDER: f32 = 0.812;
+    pub const SHOULDER: f32 = 0.815;
     /// How far in from the torso's side at the armpit the shoulder joint lies.
     pub const SHOULDER_INSET: f32 = 0.010;
     /// Elbow, as a fraction of the shoulder-to-fingertip distance.
@@ -283,7 +283,9 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
         let sign = if side == 0 { 1.0 } else { -1.0 };
         let part = if side == 0 { Part::LeftArm } else { Part::RightArm };
-        let edge = if side == 0 { torso_at_armpit.max.x } else { torso_at_armpit.min.x };
+        // The torso's side a little below the armpit, clear of where the arm blends in.
+        let side_section = central[slices.index(armpit_y - 0.02 * height)].unwrap_or(&torso_at_armpit);
+        let edge = if side == 0 { side_section.max.x } else { side_section.min.x };
         let shoulder_joint = Vec3::new(
             edge - sign * fraction::SHOULDER_INSET * height,
             (fraction::SHOULDER * height).max(armpit_y + 0.01 * height),
@@ -295,16 +297,26 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
         // The shoulder joint lies on the upper arm's own axis: extend the centre line of two
         // sections near the arm's root back to the torso's side (or, for an arm that hangs,
         // up to just above the armpit).
+        // A hanging arm's section above the armpit is cut off where it joins the torso, so
+        // its sections are taken below the armpit.
+        let steep = tip.y < shoulder_joint.y && (tip - shoulder_joint).normalize().y < -0.85;
+        let f1 = if steep {
+            ((shoulder_joint.y - armpit_y) / (shoulder_joint.y - tip.y) + 0.03).clamp(0.22, 0.5)
+        } else {
+            0.22
+        };
         let shoulder_joint = match (
-            arm.centre_across(positions, weld, shoulder_joint, tip, 0.22),
-            arm.centre_across(positions, weld, shoulder_joint, tip, 0.36),
+            arm.centre_across(positions, weld, shoulder_joint, tip, f1),
+            arm.centre_across(positions, weld, shoulder_joint, tip, f1 + 0.14),
         ) {
             (Some(a), Some(b)) if (b - a).length() > 0.0 => {
                 let dir = (b - a).normalize();
-                let t = if dir.x.abs() > 0.15 {
+                // Held out, the axis meets the torso's side; hanging, it is followed up to
+                // the shoulder's anthropometric height.
+                let t = if dir.x.abs() > 0.5 {
                     (shoulder_joint.x - a.x) / dir.x
                 } else {
-                    (armpit_y + 0.03 * height - a.y) / dir.y.min(-1e-3)
+                    (fraction::SHOULDER * height - a.y) / dir.y.min(-1e-3)
                 };
                 a + dir * t
             }
