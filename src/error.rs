@@ -47,7 +47,7 @@ pub enum Error {
         kind: crate::bvh::ParseErrorKind,
     },
     /// An OBJ file is malformed (`tobj` gives no line; `line` is found where it can be).
-    #[error("{}{}: could not read the OBJ: {source}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    #[error("{}{}: {}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), obj_problem(source))]
     Obj {
         /// The file.
         path: PathBuf,
@@ -76,6 +76,23 @@ pub enum Error {
     /// The request itself is wrong (for example a frame number past the end of the motion).
     #[error("{0}")]
     Usage(String),
+}
+
+/// What a `tobj` error means, as expected and found.
+fn obj_problem(err: &tobj::LoadError) -> String {
+    use tobj::LoadError as E;
+    let expected = match err {
+        E::PositionParseError => "expected 3 numbers after \"v\"",
+        E::NormalParseError => "expected 3 numbers after \"vn\"",
+        E::TexcoordParseError => "expected 2 numbers after \"vt\"",
+        E::FaceParseError => "expected vertex indices after \"f\"",
+        E::FaceVertexOutOfBounds => "expected face indices within the vertices defined before the face",
+        E::FaceTexCoordOutOfBounds => "expected texture indices within the \"vt\" lines before the face",
+        E::FaceNormalOutOfBounds => "expected normal indices within the \"vn\" lines before the face",
+        E::InvalidPolygon => "expected a face with at least three vertices",
+        _ => "expected a valid OBJ file",
+    };
+    format!("{expected}, found a line tobj rejects ({err})")
 }
 
 impl Error {

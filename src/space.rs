@@ -212,6 +212,9 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// Scene space itself: no rotation, metres, no translation.
+    pub const IDENTITY: Frame = Frame { rotation: Mat3::IDENTITY, scale: 1.0, translation: Vec3::ZERO };
+
     /// The frame that turns `up` into +Y and `front` into +Z, scales `units` to metres, then
     /// puts the lowest point of `points` on y = 0 and the centre of their box on x = z = 0.
     ///

@@ -95,3 +95,60 @@ fn committed_dance_sample_is_the_generators_output() {
     let committed = std::fs::read_to_string(crate::util::root().join("samples/dance.bvh")).unwrap();
     assert!(committed == bvh2gltf::synth::dance::sample(), "run `cargo run --example make_samples`");
 }
+
+/// The committed mannequin and its joint file are exactly what the generator writes.
+#[test]
+fn committed_mannequin_is_the_generators_output() {
+    use bvh2gltf::synth::body;
+    let b = body::generate(&body::sample_params());
+    let root = crate::util::root();
+    let obj = std::fs::read_to_string(root.join("samples/mannequin.obj")).unwrap();
+    let joints = std::fs::read_to_string(root.join("samples/mannequin_joints.json")).unwrap();
+    let fresh = body::to_obj(&b, &bvh2gltf::space::Frame::IDENTITY);
+    assert!(obj == fresh && joints == body::joints_json(&b), "run `cargo run --release --example make_samples`");
+}
+
+#[test]
+fn measure_json_has_the_fixed_keys_and_finds_the_joints() {
+    let out = run(&["measure", "samples/mannequin.obj", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((&json["units"], &json["up"], &json["front"], &json["pose"]), (&"m".into(), &"+y".into(), &"+z".into(), &"A".into()));
+    crate::assert_close!(json["stature_m"].as_f64().unwrap(), 1.75, 0.005);
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(crate::util::root().join("samples/mannequin_joints.json")).unwrap()).unwrap();
+    let joints = json["joints_file"].as_object().unwrap();
+    assert_eq!(joints.len(), 26);
+    assert_eq!(json["joints"].as_object().unwrap().len(), 26);
+    for (name, want) in truth["joints"].as_object().unwrap() {
+        let got = &joints[name];
+        let d: f64 = (0..3).map(|i| (got[i].as_f64().unwrap() - want[i].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
+        assert!(d <= 0.01 * 1.75, "{name}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn measure_writes_a_skeleton_and_nothing_on_failure() {
+    let dir = std::env::temp_dir().join(format!("bvh2gltf-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("skeleton.obj");
+    let out = run(&["measure", "samples/mannequin.obj", "--skeleton", good.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&good).unwrap();
+    assert!(text.contains("o leftUpperArm") && text.lines().filter(|l| l.starts_with("l ")).count() == 25);
+    let bad = dir.join("cube_skeleton.obj");
+    let out = run(&["measure", "tests/bad/obj/cube.obj", "--skeleton", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!bad.exists());
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "a temporary file was left behind");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A standing body that the flags say has another up axis is not taken for a standing human.
+#[test]
+fn measure_rejects_a_body_lying_along_the_given_up() {
+    let out = run(&["measure", "samples/mannequin.obj", "--up", "+z"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.starts_with("bvh2gltf: error: samples/mannequin.obj: expected a standing human along +z, found a height of"), "{err}");
+}

@@ -58,3 +58,24 @@ fn mixed_rotation_orders_are_kept_per_joint() {
         .collect();
     assert!(orders.len() >= 2, "{orders:?}");
 }
+
+/// Every corpus body measures without flags, with the units, axes and pose its README gives.
+#[test]
+fn corpus_bodies_are_detected() {
+    let Some(dir) = corpus("corpus_bodies_are_detected") else { return };
+    let facts = [
+        ("makehuman_hm08_base.obj", "dm", "A", 154),
+        ("makehuman_proxy741.obj", "dm", "A", 1),
+        ("rigged_figure_bindpose_derived.obj", "m", "A", 1),
+        ("smpl_male_tpose.obj", "m", "T", 1),
+        ("smplx_neutral.obj", "m", "T", 3),
+    ];
+    for (name, units, pose, pieces) in facts {
+        let s = bvh2gltf::scan::survey(&dir.join("bodies").join(name), Default::default()).unwrap_or_else(|e| panic!("{e}"));
+        let got = (s.units.name(), s.up.to_string(), s.front.to_string(), format!("{:?}", s.pose), s.components.len());
+        let pose_name = if pose == "T" { "T" } else { "A" };
+        assert_eq!(got, (units, "+y".to_owned(), "+z".to_owned(), pose_name.to_owned(), pieces), "{name}");
+        assert!((1.4..2.0).contains(&s.stature_m), "{name}: {}", s.stature_m);
+        println!("corpus {name}: {units}, +y up, +z front, {pose}-pose, {pieces} pieces, stature {:.3} m", s.stature_m);
+    }
+}

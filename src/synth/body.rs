@@ -395,6 +395,19 @@ fn polygonise_block(d: &Design, cell: f32, origin: (usize, usize, usize), n: (us
     (vertices, triangles)
 }
 
+/// `samples/mannequin.obj`: a 1.75 m body in A-pose, about 25,000 vertices.
+pub fn sample_params() -> Params {
+    Params { pose: Pose::A, vertices: 25_000, ..Params::default() }
+}
+
+/// The joint file written beside a generated OBJ in scene space (metres, +Y up, +Z front).
+pub fn joints_json(body: &Body) -> String {
+    let joints: serde_json::Map<String, serde_json::Value> =
+        body.joints.iter().map(|(n, p)| ((*n).to_owned(), serde_json::json!(p.to_array()))).collect();
+    let doc = serde_json::json!({ "units": "m", "up": "+y", "front": "+z", "joints": joints });
+    serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+}
+
 /// Writes a body as OBJ text, scaled to `metres_per_unit` and with its axes permuted so that
 /// scene +Y is `up` and scene +Z is `front` in the file (a proper rotation).
 pub fn to_obj(body: &Body, file_from_scene: &crate::space::Frame) -> String {
