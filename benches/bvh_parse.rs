@@ -99,12 +99,8 @@ fn bench(path: &Path, runs: usize) {
         frame_data as f64 / 1e6
     );
     let interop = Path::new(env!("CARGO_MANIFEST_DIR")).join("interop");
-    let three = Command::new("node")
-        .arg("bench_bvhloader.mjs")
-        .arg(path)
-        .arg(runs.to_string())
-        .current_dir(&interop)
-        .output();
+    let three =
+        Command::new("node").arg("bench_bvhloader.mjs").arg(path).arg(runs.to_string()).current_dir(&interop).output();
     match three {
         Ok(out) if out.status.success() => {
             let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();

@@ -30,9 +30,8 @@ impl std::str::FromStr for FrameSelection {
         if s.trim().eq_ignore_ascii_case("all") {
             return Ok(FrameSelection::All);
         }
-        let number = |t: &str| {
-            t.trim().parse::<usize>().map_err(|_| format!("expected a frame number, found {:?}", t.trim()))
-        };
+        let number =
+            |t: &str| t.trim().parse::<usize>().map_err(|_| format!("expected a frame number, found {:?}", t.trim()));
         let mut frames = Vec::new();
         for part in s.split(',') {
             match part.split_once('-') {
@@ -199,11 +198,7 @@ impl Summary {
         let mut out = String::new();
         let _ = writeln!(out, "joints:          {} ({} End Sites)", self.joint_count, self.end_site_count);
         let _ = writeln!(out, "channels:        {} per frame", self.channel_count);
-        let _ = writeln!(
-            out,
-            "frames:          {} (header: {})",
-            self.frame_count, self.declared_frame_count
-        );
+        let _ = writeln!(out, "frames:          {} (header: {})", self.frame_count, self.declared_frame_count);
         let _ = writeln!(
             out,
             "frame time:      {} s ({:.3} fps), duration {:.3} s",
@@ -249,10 +244,7 @@ mod tests {
     fn frame_lists_and_ranges() {
         assert_eq!("0,10, 3-5".parse(), Ok(FrameSelection::List(vec![0, 10, 3, 4, 5])));
         assert_eq!("ALL".parse(), Ok(FrameSelection::All));
-        assert_eq!(
-            "1,x".parse::<FrameSelection>(),
-            Err("expected a frame number, found \"x\"".to_owned())
-        );
+        assert_eq!("1,x".parse::<FrameSelection>(), Err("expected a frame number, found \"x\"".to_owned()));
         assert!("5-2".parse::<FrameSelection>().is_err());
     }
 }

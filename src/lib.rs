@@ -18,8 +18,6 @@
 
 /// The body: OBJ intake, pieces, orientation, slicing and measurement.
 pub mod body;
-/// Generated inputs with known truth: a dancing humanoid BVH.
-pub mod synth;
 /// The drive skeleton: BVH reading, posing and analysis.
 pub mod bvh;
 /// Errors, locations and the crate's `Result`.
@@ -30,6 +28,8 @@ pub mod inspect;
 pub mod scan;
 /// Units and axes: the one module that converts them.
 pub mod space;
+/// Generated inputs with known truth: a dancing humanoid BVH.
+pub mod synth;
 
 pub use error::{Error, Location, Result};
 

@@ -7,8 +7,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use bvh2gltf::body::orient::Given;
 use bvh2gltf::bvh::PositionReading;
-use bvh2gltf::space::{SignedAxis, Units};
 use bvh2gltf::inspect::{self, FrameSelection};
+use bvh2gltf::space::{SignedAxis, Units};
 
 /// Turns a 3D body scan and a BVH motion capture into a skinned, animated glTF 2.0 file.
 #[derive(Debug, Parser)]

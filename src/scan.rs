@@ -125,13 +125,8 @@ pub fn survey(path: &Path, given: Given) -> Result<Survey> {
 pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey> {
     let body_error = |problem: String| Error::Body { path: path.into(), problem };
     let comps = find_components(mesh);
-    let body_points: Vec<Vec3> = mesh
-        .positions
-        .iter()
-        .zip(&comps.of_vertex)
-        .filter(|(_, c)| **c == 0)
-        .map(|(p, _)| *p)
-        .collect();
+    let body_points: Vec<Vec3> =
+        mesh.positions.iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect();
     let body_triangles: Vec<[u32; 3]> =
         mesh.triangles.iter().filter(|t| comps.of_vertex[t[0] as usize] == 0).copied().collect();
     let surface = orient::Surface { positions: &mesh.positions, weld: &comps.weld, triangles: &body_triangles };
@@ -145,7 +140,7 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
         .iter()
         .zip(&measured.parts)
         .filter_map(|(p, part)| part.map(|q| (*p, q)))
-        .step_by(((measured.parts.len() / 20_000).max(1)) as usize)
+        .step_by((measured.parts.len() / 20_000).max(1))
         .collect();
     let components = comps
         .pieces
@@ -170,21 +165,32 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
             }
         })
         .collect();
-    let mut part_vertices = std::collections::BTreeMap::new();
+    let mut counts: std::collections::BTreeMap<Part, usize> = std::collections::BTreeMap::new();
     for part in measured.parts.iter().flatten() {
-        let name = serde_json::to_value(part).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default();
-        *part_vertices.entry(name).or_insert(0) += 1;
+        *counts.entry(*part).or_insert(0) += 1;
     }
+    let part_vertices = counts
+        .into_iter()
+        .map(|(part, n)| {
+            let name = serde_json::to_value(part).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default();
+            (name, n)
+        })
+        .collect();
     let mut warnings = mesh.warnings.clone();
     if comps.pieces.len() > 1 {
-        warnings.push(format!("{} pieces besides the body were attached to the nearest body part", comps.pieces.len() - 1));
+        warnings
+            .push(format!("{} pieces besides the body were attached to the nearest body part", comps.pieces.len() - 1));
     }
     Ok(Survey {
         file: path.into(),
         units: orientation.units,
         up: orientation.up,
         front: orientation.front,
-        sources: Sources { units: orientation.units_source, up: orientation.up_source, front: orientation.front_source },
+        sources: Sources {
+            units: orientation.units_source,
+            up: orientation.up_source,
+            front: orientation.front_source,
+        },
         pose: measured.pose,
         stature_m: measured.measurements.stature_m,
         landmarks: measured.landmarks,
@@ -219,7 +225,11 @@ impl Survey {
         let _ = writeln!(out, "front:     {} ({})", self.front, src(self.sources.front));
         let _ = writeln!(out, "pose:      {:?}", self.pose);
         let m = &self.measurements;
-        let _ = writeln!(out, "mesh:      {} vertices, {} triangles, {} seam splits", self.mesh.vertices, self.mesh.triangles, self.mesh.seam_splits);
+        let _ = writeln!(
+            out,
+            "mesh:      {} vertices, {} triangles, {} seam splits",
+            self.mesh.vertices, self.mesh.triangles, self.mesh.seam_splits
+        );
         let _ = writeln!(out, "pieces:    {} (the largest is the body)", self.components.len());
         let _ = writeln!(out, "\nstature        {:.3} m", m.stature_m);
         let _ = writeln!(out, "shoulder width {:.3} m", m.shoulder_width_m);
@@ -232,7 +242,11 @@ impl Survey {
         let _ = writeln!(out, "\n{:<16} {:>26}   {:>30}", "joint", "scene (m)", "file");
         for (name, p) in &self.joint_list {
             let f = self.frame.file_from_scene(*p);
-            let _ = writeln!(out, "{name:<16} {:>8.4} {:>8.4} {:>8.4}   {:>9.4} {:>9.4} {:>9.4}", p.x, p.y, p.z, f.x, f.y, f.z);
+            let _ = writeln!(
+                out,
+                "{name:<16} {:>8.4} {:>8.4} {:>8.4}   {:>9.4} {:>9.4} {:>9.4}",
+                p.x, p.y, p.z, f.x, f.y, f.z
+            );
         }
         out
     }

@@ -57,7 +57,6 @@ impl Axis {
     }
 }
 
-
 /// An axis with a sign, such as `+y` or `-z`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SignedAxis {
@@ -157,7 +156,8 @@ pub enum Units {
 
 impl Units {
     /// Every unit, in the order they are tried.
-    pub const ALL: [Units; 5] = [Units::Metres, Units::Decimetres, Units::Centimetres, Units::Millimetres, Units::Inches];
+    pub const ALL: [Units; 5] =
+        [Units::Metres, Units::Decimetres, Units::Centimetres, Units::Millimetres, Units::Inches];
 
     /// Metres in one unit.
     pub fn metres(self) -> f32 {
@@ -226,10 +226,10 @@ impl Frame {
         let x = y.cross(z);
         let rotation = Mat3::from_cols(x, y, z).transpose();
         let mut frame = Frame { rotation, scale: units.metres(), translation: Vec3::ZERO };
-        let (lo, hi) = points.iter().map(|p| frame.scene_from_file(*p)).fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), p| (lo.min(p), hi.max(p)),
-        );
+        let (lo, hi) = points
+            .iter()
+            .map(|p| frame.scene_from_file(*p))
+            .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(p), hi.max(p)));
         if lo.is_finite() && hi.is_finite() {
             let centre = (lo + hi) / 2.0;
             frame.translation = Vec3::new(-centre.x, -lo.y, -centre.z);

@@ -27,14 +27,18 @@ fn check_folder(kind: &str, subcommand: &str, at_least: usize) {
     for name in &names {
         let path = format!("tests/bad/{kind}/{name}");
         let expected_path = dir.join(name.replace(&format!(".{kind}"), ".expected"));
-        let expected = std::fs::read_to_string(&expected_path)
-            .unwrap_or_else(|_| panic!("{} has no .expected file", path));
+        let expected =
+            std::fs::read_to_string(&expected_path).unwrap_or_else(|_| panic!("{} has no .expected file", path));
         let before = std::fs::read(dir.join(name)).unwrap();
         let out = run(&[subcommand, &path]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         let first = stderr.lines().next().unwrap_or("");
         if out.status.code() != Some(2) || first != expected.trim_end() || stderr.contains("panicked") {
-            failures.push(format!("{path}: exit {:?}\n  got:  {first}\n  want: {}", out.status.code(), expected.trim_end()));
+            failures.push(format!(
+                "{path}: exit {:?}\n  got:  {first}\n  want: {}",
+                out.status.code(),
+                expected.trim_end()
+            ));
         }
         assert_eq!(std::fs::read(dir.join(name)).unwrap(), before, "{path} was modified");
     }

@@ -113,10 +113,15 @@ fn measure_json_has_the_fixed_keys_and_finds_the_joints() {
     let out = run(&["measure", "samples/mannequin.obj", "--json"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!((&json["units"], &json["up"], &json["front"], &json["pose"]), (&"m".into(), &"+y".into(), &"+z".into(), &"A".into()));
+    assert_eq!(
+        (&json["units"], &json["up"], &json["front"], &json["pose"]),
+        (&"m".into(), &"+y".into(), &"+z".into(), &"A".into())
+    );
     crate::assert_close!(json["stature_m"].as_f64().unwrap(), 1.75, 0.005);
-    let truth: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(crate::util::root().join("samples/mannequin_joints.json")).unwrap()).unwrap();
+    let truth: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(crate::util::root().join("samples/mannequin_joints.json")).unwrap(),
+    )
+    .unwrap();
     let joints = json["joints_file"].as_object().unwrap();
     assert_eq!(joints.len(), 26);
     assert_eq!(json["joints"].as_object().unwrap().len(), 26);
@@ -150,5 +155,10 @@ fn measure_rejects_a_body_lying_along_the_given_up() {
     let out = run(&["measure", "samples/mannequin.obj", "--up", "+z"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.starts_with("bvh2gltf: error: samples/mannequin.obj: expected a standing human along +z, found a height of"), "{err}");
+    assert!(
+        err.starts_with(
+            "bvh2gltf: error: samples/mannequin.obj: expected a standing human along +z, found a height of"
+        ),
+        "{err}"
+    );
 }

@@ -71,7 +71,8 @@ fn corpus_bodies_are_detected() {
         ("smplx_neutral.obj", "m", "T", 3),
     ];
     for (name, units, pose, pieces) in facts {
-        let s = bvh2gltf::scan::survey(&dir.join("bodies").join(name), Default::default()).unwrap_or_else(|e| panic!("{e}"));
+        let s = bvh2gltf::scan::survey(&dir.join("bodies").join(name), Default::default())
+            .unwrap_or_else(|e| panic!("{e}"));
         let got = (s.units.name(), s.up.to_string(), s.front.to_string(), format!("{:?}", s.pose), s.components.len());
         let pose_name = if pose == "T" { "T" } else { "A" };
         assert_eq!(got, (units, "+y".to_owned(), "+z".to_owned(), pose_name.to_owned(), pieces), "{name}");

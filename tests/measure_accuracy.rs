@@ -61,7 +61,8 @@ fn table(name: &str, body: &Path, truth: &[(String, [f64; 3])]) -> (f64, f64) {
 #[test]
 fn makehuman_joints_match_the_cmu_rig() {
     let Some(dir) = corpus("makehuman_joints_match_the_cmu_rig") else { return };
-    let text = std::fs::read_to_string(dir.join("ground_truth/makehuman_cmu_mb_joints_on_hm08_base_derived.json")).unwrap();
+    let text =
+        std::fs::read_to_string(dir.join("ground_truth/makehuman_cmu_mb_joints_on_hm08_base_derived.json")).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut truth = Vec::new();
     for (side, s) in [("left", "Left"), ("right", "Right")] {

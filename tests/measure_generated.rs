@@ -22,12 +22,66 @@ struct Case {
 }
 
 const CASES: [Case; 6] = [
-    Case { pose: Pose::T, stature_m: 1.75, girths: [0.98, 0.82, 0.98], arm_length: 0.44, inseam: 0.47, units: Units::Metres, up: "+y", front: "+z" },
-    Case { pose: Pose::A, stature_m: 1.60, girths: [0.86, 0.70, 0.94], arm_length: 0.43, inseam: 0.46, units: Units::Centimetres, up: "+z", front: "-y" },
-    Case { pose: Pose::ArmsDown, stature_m: 1.92, girths: [1.10, 0.96, 1.06], arm_length: 0.45, inseam: 0.48, units: Units::Millimetres, up: "-y", front: "+x" },
-    Case { pose: Pose::A, stature_m: 1.25, girths: [0.66, 0.58, 0.70], arm_length: 0.44, inseam: 0.45, units: Units::Inches, up: "+x", front: "+z" },
-    Case { pose: Pose::T, stature_m: 2.05, girths: [1.05, 0.88, 1.02], arm_length: 0.44, inseam: 0.49, units: Units::Decimetres, up: "+y", front: "-z" },
-    Case { pose: Pose::ArmsDown, stature_m: 1.68, girths: [0.92, 0.74, 1.00], arm_length: 0.42, inseam: 0.47, units: Units::Metres, up: "-z", front: "-x" },
+    Case {
+        pose: Pose::T,
+        stature_m: 1.75,
+        girths: [0.98, 0.82, 0.98],
+        arm_length: 0.44,
+        inseam: 0.47,
+        units: Units::Metres,
+        up: "+y",
+        front: "+z",
+    },
+    Case {
+        pose: Pose::A,
+        stature_m: 1.60,
+        girths: [0.86, 0.70, 0.94],
+        arm_length: 0.43,
+        inseam: 0.46,
+        units: Units::Centimetres,
+        up: "+z",
+        front: "-y",
+    },
+    Case {
+        pose: Pose::ArmsDown,
+        stature_m: 1.92,
+        girths: [1.10, 0.96, 1.06],
+        arm_length: 0.45,
+        inseam: 0.48,
+        units: Units::Millimetres,
+        up: "-y",
+        front: "+x",
+    },
+    Case {
+        pose: Pose::A,
+        stature_m: 1.25,
+        girths: [0.66, 0.58, 0.70],
+        arm_length: 0.44,
+        inseam: 0.45,
+        units: Units::Inches,
+        up: "+x",
+        front: "+z",
+    },
+    Case {
+        pose: Pose::T,
+        stature_m: 2.05,
+        girths: [1.05, 0.88, 1.02],
+        arm_length: 0.44,
+        inseam: 0.49,
+        units: Units::Decimetres,
+        up: "+y",
+        front: "-z",
+    },
+    Case {
+        pose: Pose::ArmsDown,
+        stature_m: 1.68,
+        girths: [0.92, 0.74, 1.00],
+        arm_length: 0.42,
+        inseam: 0.47,
+        units: Units::Metres,
+        up: "-z",
+        front: "-x",
+    },
 ];
 
 #[test]
@@ -66,7 +120,13 @@ fn generated_bodies_measure_within_one_percent() {
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
-        println!("{n:<4} {:>6.2} {:<9} {:>4} {:>4} {worst_name:<16} {worst:>6.2}", c.stature_m, format!("{:?}", c.pose), c.units.name(), c.up);
+        println!(
+            "{n:<4} {:>6.2} {:<9} {:>4} {:>4} {worst_name:<16} {worst:>6.2}",
+            c.stature_m,
+            format!("{:?}", c.pose),
+            c.units.name(),
+            c.up
+        );
         if worst > 1.0 {
             failures.push(format!("case {n}: {worst_name} off by {worst:.2}% of stature"));
         }

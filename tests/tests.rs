@@ -12,8 +12,8 @@ mod util;
 
 mod bad_inputs;
 mod cli;
+mod corpus;
 mod measure_accuracy;
 mod measure_generated;
-mod corpus;
 mod threejs;
 mod truncated;

@@ -32,10 +32,8 @@ fn compare(test: &str, path: &Path) -> Option<f64> {
         assert_eq!(their_positions.len(), pose.positions.len(), "{}: joint count", path.display());
         for (name, ours) in &pose.positions {
             let t = their_positions.get(name).unwrap_or_else(|| panic!("three.js has no joint {name}"));
-            let d: f64 = (0..3)
-                .map(|i| (ours[i].as_f64().unwrap() - t[i].as_f64().unwrap()).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let d: f64 =
+                (0..3).map(|i| (ours[i].as_f64().unwrap() - t[i].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
             worst = worst.max(d / height);
         }
     }

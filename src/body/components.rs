@@ -52,13 +52,21 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 /// Welds coincident vertices and finds the connected pieces.
 pub fn find_components(mesh: &BodyMesh) -> Components {
     let n = mesh.positions.len();
-    let mut first_at: HashMap<[u32; 3], u32> = HashMap::with_capacity(n);
-    let weld: Vec<u32> = mesh
+    // Sorting by position (then index) puts coincident vertices side by side; each takes the
+    // first of its run.
+    let mut order: Vec<([u32; 3], u32)> = mesh
         .positions
         .iter()
         .enumerate()
-        .map(|(i, p)| *first_at.entry([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).or_insert(i as u32))
+        .map(|(i, p)| ([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()], i as u32))
         .collect();
+    order.sort_unstable();
+    let mut weld: Vec<u32> = (0..n as u32).collect();
+    for pair in order.windows(2) {
+        if pair[0].0 == pair[1].0 {
+            weld[pair[1].1 as usize] = weld[pair[0].1 as usize];
+        }
+    }
     let mut parent: Vec<u32> = (0..n as u32).collect();
     for tri in &mesh.triangles {
         let a = find(&mut parent, weld[tri[0] as usize]);
@@ -111,7 +119,11 @@ pub fn find_components(mesh: &BodyMesh) -> Components {
     // Largest first; the order is total, so the result does not depend on hashing.
     let mut order: Vec<usize> = (0..pieces.len()).collect();
     order.sort_by(|&a, &b| {
-        pieces[b].diagonal().total_cmp(&pieces[a].diagonal()).then(pieces[b].vertex_count.cmp(&pieces[a].vertex_count)).then(a.cmp(&b))
+        pieces[b]
+            .diagonal()
+            .total_cmp(&pieces[a].diagonal())
+            .then(pieces[b].vertex_count.cmp(&pieces[a].vertex_count))
+            .then(a.cmp(&b))
     });
     let mut rank = vec![0u32; pieces.len()];
     for (r, &k) in order.iter().enumerate() {

@@ -13,8 +13,10 @@ use serde::Serialize;
 
 use super::slice::{self, Contour, Plane, Section};
 
-/// Horizontal slices through the body: about 4 mm apart on an adult.
-const SLICES: usize = 400;
+/// The most horizontal slices through the body: about 4 mm apart on an adult.
+const MAX_SLICES: usize = 400;
+/// The fewest, for the coarsest meshes.
+const MIN_SLICES: usize = 160;
 
 /// Anthropometric positions as fractions of stature (after Drillis and Contini's segment
 /// proportions, checked against the corpus's rigged bodies).
@@ -181,9 +183,10 @@ impl Slices {
 /// The contour that spans `x` (the first, i.e. largest, of several), else the one whose
 /// centre is nearest.
 fn spanning(contours: &[Contour], x: f32) -> Option<&Contour> {
-    contours.iter().find(|c| c.spans(x, 0.0)).or_else(|| {
-        contours.iter().min_by(|a, b| (a.centre().x - x).abs().total_cmp(&(b.centre().x - x).abs()))
-    })
+    contours
+        .iter()
+        .find(|c| c.spans(x, 0.0))
+        .or_else(|| contours.iter().min_by(|a, b| (a.centre().x - x).abs().total_cmp(&(b.centre().x - x).abs())))
 }
 
 fn to_3d(c: &Contour, y: f32) -> Vec3 {
@@ -203,24 +206,27 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
             in_body[v as usize] = true;
         }
     }
-    let height = positions
-        .iter()
-        .zip(&in_body)
-        .filter(|(_, b)| **b)
-        .map(|(p, _)| p.y)
-        .fold(f32::NEG_INFINITY, f32::max);
-    if !(height > 0.0) {
+    let height =
+        positions.iter().zip(&in_body).filter(|(_, b)| **b).map(|(p, _)| p.y).fold(f32::NEG_INFINITY, f32::max);
+    if height.is_nan() || height <= 0.0 {
         return Err("expected a body with height, found none".into());
     }
-    let dy = height / SLICES as f32;
-    let ys: Vec<f32> = (0..SLICES).map(|k| (k as f32 + 0.5) * dy).collect();
+    // No finer than half the mesh's typical edge: finer slices only repeat each other.
+    let edge = triangles
+        .iter()
+        .step_by((triangles.len() / 2000).max(1))
+        .map(|t| positions[t[0] as usize].distance(positions[t[1] as usize]))
+        .sum::<f32>()
+        / triangles.len().clamp(1, 2000) as f32;
+    let count = ((2.0 * height / edge.max(1e-6)) as usize).clamp(MIN_SLICES, MAX_SLICES);
+    let dy = height / count as f32;
+    let ys: Vec<f32> = (0..count).map(|k| (k as f32 + 0.5) * dy).collect();
     let slices = Slices { dy, sections: slice::horizontal(positions, weld, triangles, &ys) };
 
     let legs = track_legs(&slices, height)?;
     let crotch_k = legs.crotch;
     let crotch_y = slices.y(crotch_k) - dy / 2.0;
-    let central: Vec<Option<&Contour>> =
-        slices.sections.iter().map(|s| spanning(&s.contours, 0.0)).collect();
+    let central: Vec<Option<&Contour>> = slices.sections.iter().map(|s| spanning(&s.contours, 0.0)).collect();
     let neck_k = (slices.index(0.75 * height)..=slices.index(0.95 * height))
         .filter_map(|k| central[k].map(|c| (k, c.girth)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -392,11 +398,7 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
 }
 
 fn leg_name(prefix: &str, joint: &str) -> &'static str {
-    JOINTS
-        .iter()
-        .map(|(n, _)| *n)
-        .find(|n| n.strip_prefix(prefix).is_some_and(|rest| rest == joint))
-        .unwrap_or("hips")
+    JOINTS.iter().map(|(n, _)| *n).find(|n| n.strip_prefix(prefix).is_some_and(|rest| rest == joint)).unwrap_or("hips")
 }
 
 /// The two legs from the shins up to the crotch.
@@ -567,8 +569,7 @@ struct Arm {
 
 impl Arm {
     fn new(positions: &[Vec3], triangles: &[[u32; 3]], parts: &[Option<Part>], part: Part) -> Option<Arm> {
-        let vertices: Vec<u32> =
-            (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
+        let vertices: Vec<u32> = (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
         // Triangles with any vertex on the arm: a low-poly arm may be a few long faces whose
         // shoulder ends lie on the torso.
         let triangles: Vec<[u32; 3]> =
@@ -586,7 +587,14 @@ impl Arm {
 
     /// The section across the shoulder-to-tip axis at fraction `f` of the way, and the
     /// contour nearest the axis.
-    fn section_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<(Plane, Contour)> {
+    fn section_across(
+        &self,
+        positions: &[Vec3],
+        weld: &[u32],
+        from: Vec3,
+        to: Vec3,
+        f: f32,
+    ) -> Option<(Plane, Contour)> {
         let plane = Plane::across(from.lerp(to, f), to - from);
         let s = slice::section(positions, weld, &self.triangles, plane);
         let c = s.contours.into_iter().min_by(|a, b| a.centre().length().total_cmp(&b.centre().length()))?;

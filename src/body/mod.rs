@@ -71,7 +71,11 @@ impl BodyMesh {
             return problem(format!("face {} uses a vertex past the {n} vertices of the file ({tri:?})", t + 1));
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return problem(format!("expected finite vertex positions, found {} at vertex {}", self.positions[i], i + 1));
+            return problem(format!(
+                "expected finite vertex positions, found {} at vertex {}",
+                self.positions[i],
+                i + 1
+            ));
         }
         Ok(())
     }

@@ -37,10 +37,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
             .map_err(|source| Error::Obj { path: path.into(), line: locate(bytes, source), source })?;
     let mut warnings = Vec::new();
     let texture = match materials {
-        Ok(materials) => materials
-            .iter()
-            .find_map(|m| m.diffuse_texture.as_ref())
-            .map(|t| dir.join(t.trim())),
+        Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(|t| dir.join(t.trim())),
         Err(e) => {
             if bytes.windows(6).any(|w| w == b"mtllib") {
                 warnings.push(format!("its material library could not be read ({e}); no texture"));
@@ -67,7 +64,7 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
             .positions
             .chunks_exact(3)
             .map(|c| {
-                let p = Vec3::new(c[0], c[1], c[2]);
+                let p = Vec3::from_slice(c);
                 let key = bits(p);
                 let nth = taken.entry(key).or_insert(0);
                 let slot = by_bits.get(&key).and_then(|v| v.get(*nth)).copied();
@@ -85,20 +82,18 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
             .collect();
         let first_triangle = mesh.triangles.len();
         let map = |i: u32| local.get(i as usize).copied().unwrap_or(u32::MAX);
-        mesh.triangles.extend(m.indices.chunks_exact(3).map(|t| [map(t[0]), map(t[1]), map(t[2])]));
+        mesh.triangles.extend(m.indices.chunks_exact(3).map(|t| corners(t).map(map)));
         let uv_base = mesh.texcoords.len() as u32;
-        mesh.texcoords.extend(m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
+        mesh.texcoords.extend(m.texcoords.chunks_exact(2).map(Vec2::from_slice));
         if !m.texcoord_indices.is_empty() {
             mesh.triangle_texcoords.resize(first_triangle, [u32::MAX; 3]);
-            mesh.triangle_texcoords
-                .extend(m.texcoord_indices.chunks_exact(3).map(|t| [t[0] + uv_base, t[1] + uv_base, t[2] + uv_base]));
+            mesh.triangle_texcoords.extend(m.texcoord_indices.chunks_exact(3).map(|t| corners(t).map(|i| i + uv_base)));
         }
         let n_base = mesh.normals.len() as u32;
-        mesh.normals.extend(m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+        mesh.normals.extend(m.normals.chunks_exact(3).map(Vec3::from_slice));
         if !m.normal_indices.is_empty() {
             mesh.triangle_normals.resize(first_triangle, [u32::MAX; 3]);
-            mesh.triangle_normals
-                .extend(m.normal_indices.chunks_exact(3).map(|t| [t[0] + n_base, t[1] + n_base, t[2] + n_base]));
+            mesh.triangle_normals.extend(m.normal_indices.chunks_exact(3).map(|t| corners(t).map(|i| i + n_base)));
         }
         mesh.groups.push(Group {
             name: model.name.clone(),
@@ -117,6 +112,11 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
     mesh.split_vertices = count_splits(&mesh);
     mesh.sanity_check(path)?;
     Ok(mesh)
+}
+
+/// The three indices of a triangle from a chunk of three.
+fn corners(t: &[u32]) -> [u32; 3] {
+    t.try_into().unwrap_or([u32::MAX; 3])
 }
 
 fn bits(p: Vec3) -> [u32; 3] {
@@ -145,11 +145,12 @@ fn count_splits(mesh: &BodyMesh) -> usize {
         return 0;
     }
     let mut seen = std::collections::HashSet::with_capacity(mesh.positions.len());
+    let none = [u32::MAX; 3];
     for (t, tri) in mesh.triangles.iter().enumerate() {
-        for k in 0..3 {
-            let uv = mesh.triangle_texcoords.get(t).map_or(u32::MAX, |c| c[k]);
-            let n = mesh.triangle_normals.get(t).map_or(u32::MAX, |c| c[k]);
-            seen.insert((tri[k], uv, n));
+        let uv = mesh.triangle_texcoords.get(t).unwrap_or(&none);
+        let n = mesh.triangle_normals.get(t).unwrap_or(&none);
+        for ((v, uv), n) in tri.iter().zip(uv).zip(n) {
+            seen.insert((*v, *uv, *n));
         }
     }
     let referenced = mesh.positions.len() - mesh.unreferenced_vertices;
@@ -172,7 +173,14 @@ fn locate(bytes: &[u8], err: tobj::LoadError) -> Option<usize> {
             ("v", E::PositionParseError) if !numbers_ok(words.clone(), 3) => return Some(n + 1),
             ("vt", E::TexcoordParseError) if !numbers_ok(words.clone(), 1) => return Some(n + 1),
             ("vn", E::NormalParseError) if !numbers_ok(words.clone(), 3) => return Some(n + 1),
-            ("f", E::FaceParseError | E::FaceVertexOutOfBounds | E::FaceTexCoordOutOfBounds | E::FaceNormalOutOfBounds | E::InvalidPolygon) => {
+            (
+                "f",
+                E::FaceParseError
+                | E::FaceVertexOutOfBounds
+                | E::FaceTexCoordOutOfBounds
+                | E::FaceNormalOutOfBounds
+                | E::InvalidPolygon,
+            ) => {
                 let corners: Vec<&str> = words.collect();
                 let bad_corner = corners.iter().any(|c| {
                     let parts: Vec<&str> = c.split('/').collect();

@@ -65,28 +65,27 @@ pub struct Surface<'a> {
 }
 
 impl Surface<'_> {
-    /// The contours of the section across `axis` at `value`, as (girth, min, max) in 3D.
-    fn contours(&self, axis: Axis, value: f32) -> Vec<(f32, Vec3, Vec3)> {
+    /// The contours of sections across `axis` at each value, as (girth, min, max) in 3D.
+    fn contours(&self, axis: Axis, values: &[f32]) -> Vec<Vec<(f32, Vec3, Vec3)>> {
         let (a, b) = axis.others();
-        let plane = Plane { origin: axis.unit() * value, normal: axis.unit(), u: a.unit(), v: b.unit() };
-        slice::section(self.positions, self.weld, self.triangles, plane)
-            .contours
+        let planes: Vec<Plane> = values
             .iter()
-            .map(|c| (c.girth, plane.to_3d(c.min), plane.to_3d(c.max)))
+            .map(|v| Plane { origin: axis.unit() * *v, normal: axis.unit(), u: a.unit(), v: b.unit() })
+            .collect();
+        slice::sections(self.positions, self.weld, self.triangles, &planes)
+            .iter()
+            .map(|s| s.contours.iter().map(|c| (c.girth, s.plane.to_3d(c.min), s.plane.to_3d(c.max))).collect())
             .collect()
     }
 
-    /// The bounding box of the sections across `up` at these fractions of the height.
-    fn band_box(&self, up: SignedAxis, lo: f32, height: f32, fractions: &[f32]) -> Option<(Vec3, Vec3)> {
-        let corners: Vec<Vec3> = fractions
+    /// The bounding boxes of the sections across `up` at these fractions of the height.
+    fn band_boxes(&self, up: SignedAxis, lo: f32, height: f32, fractions: &[f32]) -> Vec<Option<(Vec3, Vec3)>> {
+        let values: Vec<f32> =
+            fractions.iter().map(|f| if up.negative { -(lo + f * height) } else { lo + f * height }).collect();
+        self.contours(up.axis, &values)
             .iter()
-            .flat_map(|f| {
-                let value = if up.negative { -(lo + f * height) } else { lo + f * height };
-                self.contours(up.axis, value)
-            })
-            .flat_map(|(_, a, b)| [a, b])
-            .collect();
-        bounds(&corners)
+            .map(|cs| bounds(&cs.iter().flat_map(|(_, a, b)| [*a, *b]).collect::<Vec<_>>()))
+            .collect()
     }
 }
 
@@ -102,8 +101,8 @@ pub fn find_up(surface: &Surface<'_>, body_points: &[Vec3]) -> Option<SignedAxis
         if len <= 0.0 || len < 0.5 * a.of(extent).max(b.of(extent)) {
             continue;
         }
-        let count = |value: f32| {
-            let mut c = surface.contours(axis, value);
+        let ends = surface.contours(axis, &[axis.of(min) + 0.03 * len, axis.of(max) - 0.03 * len]);
+        let count = |mut c: Vec<(f32, Vec3, Vec3)>| {
             c.sort_by(|x, y| y.0.total_cmp(&x.0));
             let big: Vec<f32> = c.iter().map(|x| x.0).filter(|g| *g > 0.02 * len).collect();
             match big.as_slice() {
@@ -112,8 +111,9 @@ pub fn find_up(surface: &Surface<'_>, body_points: &[Vec3]) -> Option<SignedAxis
                 _ => 0,
             }
         };
-        let low = count(axis.of(min) + 0.03 * len);
-        let high = count(axis.of(max) - 0.03 * len);
+        let mut ends = ends.into_iter();
+        let low = count(ends.next().unwrap_or_default());
+        let high = count(ends.next().unwrap_or_default());
         let up = match (low, high) {
             (2, 1) => SignedAxis { axis, negative: false },
             (1, 2) => SignedAxis { axis, negative: true },
@@ -133,10 +133,11 @@ pub fn find_front(surface: &Surface<'_>, body_points: &[Vec3], up: SignedAxis) -
     let (lo, hi) = heights.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &h| (a.min(h), b.max(h)));
     let height = hi - lo;
     let (a, b) = up.axis.others();
-    let (mid_min, mid_max) = surface.band_box(up, lo, height, &[0.45, 0.5, 0.55])?;
+    let boxes = surface.band_boxes(up, lo, height, &[0.5, 0.02, 0.13]);
+    let [Some((mid_min, mid_max)), Some((foot_min, foot_max)), Some((shin_min, shin_max))] = boxes[..] else {
+        return None;
+    };
     let depth_axis = if a.of(mid_max - mid_min) < b.of(mid_max - mid_min) { a } else { b };
-    let (foot_min, foot_max) = surface.band_box(up, lo, height, &[0.01, 0.02, 0.03])?;
-    let (shin_min, shin_max) = surface.band_box(up, lo, height, &[0.10, 0.13, 0.16])?;
     let foot_centre = depth_axis.of(foot_min + foot_max) / 2.0;
     let shin_centre = depth_axis.of(shin_min + shin_max) / 2.0;
     Some(SignedAxis { axis: depth_axis, negative: foot_centre < shin_centre })
@@ -173,10 +174,13 @@ pub fn orient(surface: &Surface<'_>, body_points: &[Vec3], given: Given) -> Resu
         ));
     }
     let (front, front_source) = match given.front {
-        Some(front) if front.axis == up.axis => return Err(format!("expected a front axis across {up}, found {front}")),
+        Some(front) if front.axis == up.axis => {
+            return Err(format!("expected a front axis across {up}, found {front}"))
+        }
         Some(front) => (front, Source::Given),
         None => (
-            find_front(surface, body_points, up).ok_or("expected feet and a torso to tell the front, found too few vertices")?,
+            find_front(surface, body_points, up)
+                .ok_or("expected feet and a torso to tell the front, found too few vertices")?,
             Source::Guessed,
         ),
     };

@@ -5,8 +5,6 @@
 //! contour reports its centre as the paper does, the middle of its extent in the plane's two
 //! axes (`O = (min + max) / 2`), with its girth (perimeter) for landmarks.
 
-use std::collections::HashMap;
-
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
@@ -106,56 +104,67 @@ pub fn section<'a>(
     tris: impl IntoIterator<Item = &'a [u32; 3]>,
     plane: Plane,
 ) -> Section {
-    let mut segments: Vec<(Vec2, Vec2)> = Vec::new();
-    let mut ends: Vec<(u64, u64)> = Vec::new();
-    for tri in tris {
-        let d = tri.map(|i| (positions[i as usize] - plane.origin).dot(plane.normal));
-        let w = tri.map(|i| weld[i as usize]);
-        let mut hits: [(u64, Vec2); 2] = [(0, Vec2::ZERO); 2];
-        let mut n = 0;
-        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
-            // A vertex exactly on the plane counts as above it, so each edge is cut once.
-            if (d[a] >= 0.0) != (d[b] >= 0.0) && n < 2 {
-                let t = d[a] / (d[a] - d[b]);
-                let p = positions[tri[a] as usize].lerp(positions[tri[b] as usize], t);
-                hits[n] = (edge_key(w[a], w[b]), plane.to_2d(p));
-                n += 1;
-            }
-        }
-        if n == 2 {
-            segments.push((hits[0].1, hits[1].1));
-            ends.push((hits[0].0, hits[1].0));
-        }
-    }
-    Section { plane, contours: join(&segments, &ends) }
+    sections(positions, weld, tris, &[plane]).pop().unwrap_or(Section { plane, contours: Vec::new() })
 }
 
-/// Joins segments that share an edge into contours.
-fn join(segments: &[(Vec2, Vec2)], ends: &[(u64, u64)]) -> Vec<Contour> {
-    let mut parent: Vec<usize> = (0..segments.len()).collect();
-    let mut first_on_edge: HashMap<u64, usize> = HashMap::with_capacity(segments.len());
-    for (i, &(a, b)) in ends.iter().enumerate() {
-        for key in [a, b] {
-            match first_on_edge.get(&key) {
-                Some(&j) => {
-                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
-                    parent[ri] = rj;
+/// Cuts the triangles by several planes in one pass over them.
+pub fn sections<'a>(
+    positions: &[Vec3],
+    weld: &[u32],
+    tris: impl IntoIterator<Item = &'a [u32; 3]>,
+    planes: &[Plane],
+) -> Vec<Section> {
+    let mut segments: Vec<Vec<(Vec2, Vec2)>> = vec![Vec::new(); planes.len()];
+    let mut ends: Vec<Vec<(u64, u64)>> = vec![Vec::new(); planes.len()];
+    for tri in tris {
+        let p = tri.map(|i| positions[i as usize]);
+        let w = tri.map(|i| weld[i as usize]);
+        for (k, plane) in planes.iter().enumerate() {
+            let d = p.map(|q| (q - plane.origin).dot(plane.normal));
+            let mut hits: [(u64, Vec2); 2] = [(0, Vec2::ZERO); 2];
+            let mut n = 0;
+            for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+                // A vertex exactly on the plane counts as above it, so each edge is cut once.
+                if (d[a] >= 0.0) != (d[b] >= 0.0) && n < 2 {
+                    let t = d[a] / (d[a] - d[b]);
+                    hits[n] = (edge_key(w[a], w[b]), plane.to_2d(p[a].lerp(p[b], t)));
+                    n += 1;
                 }
-                None => {
-                    first_on_edge.insert(key, i);
-                }
+            }
+            if n == 2 {
+                segments[k].push((hits[0].1, hits[1].1));
+                ends[k].push((hits[0].0, hits[1].0));
             }
         }
     }
-    let mut index_of_root: HashMap<usize, usize> = HashMap::new();
+    planes
+        .iter()
+        .zip(segments.iter().zip(&ends))
+        .map(|(plane, (segments, ends))| Section { plane: *plane, contours: join(segments, ends) })
+        .collect()
+}
+
+/// Joins segments that share an edge into contours. Sorting the segments' edge keys puts the
+/// two ends on one edge side by side, which is cheaper than hashing them.
+fn join(segments: &[(Vec2, Vec2)], ends: &[(u64, u64)]) -> Vec<Contour> {
+    let mut parent: Vec<usize> = (0..segments.len()).collect();
+    let mut keyed: Vec<(u64, usize)> = ends.iter().enumerate().flat_map(|(i, &(a, b))| [(a, i), (b, i)]).collect();
+    keyed.sort_unstable();
+    for pair in keyed.windows(2) {
+        if pair[0].0 == pair[1].0 {
+            let (ri, rj) = (find(&mut parent, pair[0].1), find(&mut parent, pair[1].1));
+            parent[ri] = rj;
+        }
+    }
+    let mut index_of_root: Vec<usize> = vec![usize::MAX; segments.len()];
     let mut contours: Vec<Contour> = Vec::new();
     for (i, &(a, b)) in segments.iter().enumerate() {
         let root = find(&mut parent, i);
-        let k = *index_of_root.entry(root).or_insert(contours.len());
-        if k == contours.len() {
+        if index_of_root[root] == usize::MAX {
+            index_of_root[root] = contours.len();
             contours.push(Contour { min: a, max: a, girth: 0.0 });
         }
-        let c = &mut contours[k];
+        let c = &mut contours[index_of_root[root]];
         c.min = c.min.min(a).min(b);
         c.max = c.max.max(a).max(b);
         c.girth += a.distance(b);
@@ -196,9 +205,8 @@ mod tests {
 
     /// A closed box from (0,0,0) to (2,1,1), as 12 triangles.
     fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let p: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new(2.0 * (i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
-            .collect();
+        let p: Vec<Vec3> =
+            (0..8).map(|i| Vec3::new(2.0 * (i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
         let quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
         let tris = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
         (p, tris)

@@ -22,14 +22,7 @@ pub(crate) struct Lines<R> {
 
 impl<R: BufRead> Lines<R> {
     pub(crate) fn new(reader: R) -> Self {
-        Lines {
-            reader,
-            text: String::new(),
-            pieces: Vec::new(),
-            next_piece: 0,
-            line: 0,
-            at_eof: false,
-        }
+        Lines { reader, text: String::new(), pieces: Vec::new(), next_piece: 0, line: 0, at_eof: false }
     }
 
     /// The number of the line most recently returned, or of the last line at end of file.
@@ -56,10 +49,10 @@ impl<R: BufRead> Lines<R> {
         // The line's bytes become its text without a copy; the buffer comes back here.
         let mut raw = std::mem::take(&mut self.text).into_bytes();
         raw.clear();
-        let read = self.reader.read_until(b'\n', &mut raw).map_err(|e| ParseError {
-            line: self.line + 1,
-            kind: ParseErrorKind::Read(e.to_string()),
-        })?;
+        let read = self
+            .reader
+            .read_until(b'\n', &mut raw)
+            .map_err(|e| ParseError { line: self.line + 1, kind: ParseErrorKind::Read(e.to_string()) })?;
         if read == 0 {
             self.at_eof = true;
             return Ok(false);
@@ -186,11 +179,10 @@ mod tests {
     #[test]
     fn line_endings_of_every_kind_count_once() {
         let got = all_lines(b"a\r\nb\nc\rd\r\n\ne");
-        let want: Vec<(usize, String)> =
-            [(1, "a"), (2, "b"), (3, "c"), (4, "d"), (5, ""), (6, "e")]
-                .iter()
-                .map(|&(n, s)| (n, s.to_owned()))
-                .collect();
+        let want: Vec<(usize, String)> = [(1, "a"), (2, "b"), (3, "c"), (4, "d"), (5, ""), (6, "e")]
+            .iter()
+            .map(|&(n, s)| (n, s.to_owned()))
+            .collect();
         assert_eq!(got, want);
     }
 

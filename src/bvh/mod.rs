@@ -20,8 +20,8 @@ mod lex;
 mod parse;
 pub mod pose;
 
-pub use analyze::PositionReading;
 pub use crate::space::Axis;
+pub use analyze::PositionReading;
 pub use parse::{parse_reader, parse_str};
 
 /// Index of a joint in [`Bvh::joints`]. Joints are stored in file order, so a parent always
@@ -215,11 +215,7 @@ impl Bvh {
 
     /// The ids of the ROOT joints.
     pub fn roots(&self) -> impl Iterator<Item = JointId> + '_ {
-        self.joints
-            .iter()
-            .enumerate()
-            .filter(|(_, j)| j.is_root())
-            .map(|(i, _)| JointId(i as u16))
+        self.joints.iter().enumerate().filter(|(_, j)| j.is_root()).map(|(i, _)| JointId(i as u16))
     }
 
     /// The first joint with this name.
@@ -249,7 +245,9 @@ pub enum ParseErrorKind {
         found: String,
     },
     /// A CHANNELS line names something that is not one of the six channels.
-    #[error("expected a channel name (Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation), found {0:?}")]
+    #[error(
+        "expected a channel name (Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation), found {0:?}"
+    )]
     UnknownChannel(String),
     /// A CHANNELS count does not match the names after it.
     #[error("expected {declared} channel names after CHANNELS {declared}, found {found} ({names:?})")]

@@ -226,10 +226,9 @@ fn unexpected(token: &Token, expected: &str) -> ParseError {
 }
 
 fn next_or_eof<R: BufRead>(tokens: &mut Tokens<R>, expected: &str) -> Result<Token, ParseError> {
-    tokens.next()?.ok_or_else(|| ParseError {
-        line: tokens.line(),
-        kind: ParseErrorKind::expected(expected, "end of file"),
-    })
+    tokens
+        .next()?
+        .ok_or_else(|| ParseError { line: tokens.line(), kind: ParseErrorKind::expected(expected, "end of file") })
 }
 
 fn expect_keyword<R: BufRead>(tokens: &mut Tokens<R>, keyword: &str, expected: &str) -> Result<Token, ParseError> {
@@ -301,7 +300,10 @@ fn read_frame_count<R: BufRead>(tokens: &mut Tokens<R>) -> Result<u64, ParseErro
     };
     let count_text = if inline.is_empty() {
         if !tokens.line_has_more() {
-            return Err(ParseError { line: token.line, kind: ParseErrorKind::expected("a frame count", "end of line") });
+            return Err(ParseError {
+                line: token.line,
+                kind: ParseErrorKind::expected("a frame count", "end of line"),
+            });
         }
         next_or_eof(tokens, "a frame count")?.text
     } else {
@@ -371,10 +373,7 @@ fn read_frames<R: BufRead>(
         let found = match push_numbers(text, channel_count, &mut values) {
             Ok(found) => found,
             Err(word) => {
-                return Err(ParseError {
-                    line,
-                    kind: ParseErrorKind::expected("a finite number", format!("{word:?}")),
-                })
+                return Err(ParseError { line, kind: ParseErrorKind::expected("a finite number", format!("{word:?}")) })
             }
         };
         if found == 0 {
@@ -447,8 +446,8 @@ fn number(text: &str) -> Option<f32> {
 
 /// Exact powers of ten in `f64`.
 const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18,
-    1e19, 1e20, 1e21, 1e22,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
 ];
 
 /// [`scan_decimal`] over a whole word.
@@ -622,10 +621,7 @@ mod tests {
             let text = TWO_JOINTS.replace("Frame Time: 0.5", &format!("Frame Time: {bad}"));
             let (line, kind) = err_of(&text);
             assert_eq!(line, 18);
-            assert_eq!(
-                kind,
-                ParseErrorKind::expected("a positive frame time in seconds after \"Frame Time:\"", found)
-            );
+            assert_eq!(kind, ParseErrorKind::expected("a positive frame time in seconds after \"Frame Time:\"", found));
         }
     }
 

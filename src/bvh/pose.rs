@@ -142,10 +142,7 @@ mod tests {
                             let z = x * 0.7 - y * 0.3;
                             let q = local_rotation(&channels, &[x, y, z]);
                             let want = matrix(a, x) * matrix(b, y) * matrix(c, z);
-                            assert!(
-                                Mat3::from_quat(q).abs_diff_eq(want, 1e-5),
-                                "{channels:?} {x} {y} {z}"
-                            );
+                            assert!(Mat3::from_quat(q).abs_diff_eq(want, 1e-5), "{channels:?} {x} {y} {z}");
                         }
                     }
                 }

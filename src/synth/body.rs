@@ -109,8 +109,8 @@ fn ellipse_girth(a: f32, b: f32) -> f32 {
 
 /// Semi-axes of an ellipse with this girth and depth-to-width ratio (Ramanujan's perimeter).
 fn ellipse(girth: f32, depth_ratio: f32) -> Vec2 {
-    let unit = std::f32::consts::PI
-        * (3.0 * (1.0 + depth_ratio) - ((3.0 + depth_ratio) * (1.0 + 3.0 * depth_ratio)).sqrt());
+    let unit =
+        std::f32::consts::PI * (3.0 * (1.0 + depth_ratio) - ((3.0 + depth_ratio) * (1.0 + 3.0 * depth_ratio)).sqrt());
     let a = girth / unit;
     Vec2::new(a, a * depth_ratio)
 }
@@ -137,7 +137,6 @@ fn design(p: &Params) -> Design {
     let shoulder_y = 0.815 * h;
 
     let hip = ellipse(p.hip_girth_m, 0.62);
-    let waist = ellipse(p.waist_girth_m, 0.66);
     let chest = ellipse(p.chest_girth_m, 0.62);
     let mut solids = Vec::new();
     // Torso: a stack of ellipsoids from the crotch to the shoulders. Its half-width is the
@@ -284,6 +283,9 @@ const BLOCK: usize = 8;
 /// those keys, oriented outwards.
 type BlockMesh = (Vec<((u64, u64), Vec3)>, Vec<[(u64, u64); 3]>);
 
+/// A triangle of keyed vertices, a point inside the body and one outside, to orient it.
+type Made = ([((u64, u64), Vec3); 3], Vec3, Vec3);
+
 fn polygonise(d: &Design, cell: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let n = ((d.max - d.min) / cell).ceil().as_uvec3() + 1;
     let (nx, ny, nz) = (n.x as usize, n.y as usize, n.z as usize);
@@ -355,7 +357,7 @@ fn polygonise_block(d: &Design, cell: f32, origin: (usize, usize, usize), n: (us
                         vertices.push((key, p));
                         (key, p)
                     };
-                    let mut made: Vec<([((u64, u64), Vec3); 3], Vec3, Vec3)> = Vec::new();
+                    let mut made: Vec<Made> = Vec::new();
                     match (inside.len(), outside.len()) {
                         (1, 3) => {
                             let i0 = inside[0];

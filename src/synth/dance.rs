@@ -83,11 +83,9 @@ fn angles(name: &str, p: f32, t: f32) -> [f32; 3] {
         "LeftFoot" | "RightFoot" => [-15.0 * s(1.0, step + 1.2), 0.0, 0.0],
         "LeftToeBase" | "RightToeBase" => [20.0 * (s(1.0, step + 2.0) * 0.5 + 0.5), 0.0, 0.0],
         "LeftShoulder" | "RightShoulder" => [0.0, 0.0, side * 10.0 * s(2.0, step)],
-        "LeftArm" | "RightArm" => [
-            35.0 * s(1.0, step + TAU / 2.0),
-            side * 20.0 * s(1.0, 0.3),
-            -side * (45.0 - 35.0 * swell),
-        ],
+        "LeftArm" | "RightArm" => {
+            [35.0 * s(1.0, step + TAU / 2.0), side * 20.0 * s(1.0, 0.3), -side * (45.0 - 35.0 * swell)]
+        }
         "LeftForeArm" | "RightForeArm" => [0.0, -side * (40.0 + 30.0 * s(2.0, step)), 0.0],
         "LeftHand" | "RightHand" => [20.0 * s(2.0, 0.7), 0.0, side * 15.0 * s(2.0, 0.2)],
         "LeftFingerBase" | "RightFingerBase" | "LeftHandIndex1" | "RightHandIndex1" => {
@@ -102,11 +100,7 @@ fn angles(name: &str, p: f32, t: f32) -> [f32; 3] {
 /// small loop across the floor.
 fn root_position(p: f32, t: f32) -> [f32; 3] {
     let loop_phase = TAU * t / 5.0;
-    [
-        30.0 * loop_phase.sin(),
-        HIPS_HEIGHT_CM - 3.0 * (2.0 * p).cos().abs(),
-        20.0 * (1.0 - loop_phase.cos()),
-    ]
+    [30.0 * loop_phase.sin(), HIPS_HEIGHT_CM - 3.0 * (2.0 * p).cos().abs(), 20.0 * (1.0 - loop_phase.cos())]
 }
 
 /// `samples/dance.bvh`: four seconds at 60 fps, 120 steps per minute.
