@@ -16,16 +16,28 @@
 //! - BVH rotation channels compose in listed order: `Zrotation Xrotation Yrotation` is
 //!   `Rz * Rx * Ry`.
 
+/// Animation channels baked from the BVH onto the coincided skeleton.
+pub mod bake;
 /// The body: OBJ intake, pieces, orientation, slicing and measurement.
 pub mod body;
+/// The reference skinner: an independent reader of written glTF files.
+pub mod check;
+/// The conversion: every stage, then the check.
+pub mod convert;
 /// The drive skeleton: BVH reading, posing and analysis.
 pub mod bvh;
+/// The glTF writer.
+pub mod export;
+/// Skeleton coincidence: the BVH's bones scaled and turned onto the body's.
+pub mod fit;
 /// Errors, locations and the crate's `Result`.
 pub mod error;
 /// `inspect`: BVH summaries and posed frames.
 pub mod inspect;
 /// `measure`: a scan found, oriented and measured.
 pub mod scan;
+/// Skin weights: regions bounded by joints, equal shares.
+pub mod skin;
 /// Units and axes: the one module that converts them.
 pub mod space;
 /// Generated inputs with known truth: a dancing humanoid BVH.

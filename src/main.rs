@@ -25,6 +25,35 @@ struct Cli {
     /// The output: `.glb`, or `.gltf` with a `.bin` beside it.
     #[arg(required = true)]
     out: Option<PathBuf>,
+    /// The scan's length unit, instead of guessing: m, dm, cm, mm or in.
+    #[arg(long)]
+    units: Option<Units>,
+    /// The scan's up axis, instead of guessing: +y, -z, ...
+    #[arg(long, allow_hyphen_values = true)]
+    up: Option<SignedAxis>,
+    /// The axis the scan faces, instead of guessing.
+    #[arg(long, allow_hyphen_values = true)]
+    front: Option<SignedAxis>,
+    /// A TOML file naming the BVH joint of any role: `leftUpperArm = "LeftArm"`.
+    #[arg(long, value_name = "FILE.toml")]
+    map: Option<PathBuf>,
+    /// Frames the check compares: nine spread over the motion, or all.
+    #[arg(long, value_enum, default_value_t = FramesArg::Spread)]
+    check_frames: FramesArg,
+    /// Write the measurements, mapping, coincidence table, weights and check as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+    /// Print nothing but errors and warnings.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FramesArg {
+    /// Nine frames from first to last.
+    Spread,
+    /// Every frame.
+    All,
 }
 
 #[derive(Debug, Subcommand)]
@@ -67,6 +96,9 @@ enum Command {
     Check {
         /// The glTF or GLB file.
         file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -135,13 +167,81 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Some(Command::Check { .. }) => Err(not_yet("check")),
-        None => Err(not_yet("the conversion")),
+        Some(Command::Check { file, json }) => {
+            let report = bvh2gltf::check::read(&file)?.report();
+            if json {
+                println!("{}", to_json(&report)?);
+            } else {
+                println!(
+                    "{}: {} vertices, {} joints, {:.3} s; weight sums within {:.1e}; bind pose within {:.4} mm; matrices {}",
+                    file.display(),
+                    report.vertices,
+                    report.joints,
+                    report.duration_secs,
+                    report.max_weight_sum_error,
+                    report.bind_pose_error_m * 1e3,
+                    if report.finite_and_invertible { "invertible" } else { "NOT invertible" }
+                );
+            }
+            Ok(if report.passes() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+        }
+        None => convert(cli),
     }
 }
 
-fn not_yet(what: &str) -> bvh2gltf::Error {
-    bvh2gltf::Error::Usage(format!("{what} is not available in this version of bvh2gltf"))
+fn to_json<T: serde::Serialize>(value: &T) -> bvh2gltf::Result<String> {
+    serde_json::to_string_pretty(value).map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))
+}
+
+fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
+    let (Some(scan), Some(bvh), Some(out)) = (cli.scan, cli.bvh, cli.out) else {
+        return Err(bvh2gltf::Error::Usage("expected SCAN BVH OUT".into()));
+    };
+    let map = match &cli.map {
+        Some(path) => bvh2gltf::convert::read_map(path)?,
+        None => Default::default(),
+    };
+    let options = bvh2gltf::convert::Options {
+        scan,
+        bvh,
+        out,
+        given: Given { up: cli.up, front: cli.front, units: cli.units },
+        map,
+        check_frames: match cli.check_frames {
+            FramesArg::Spread => bvh2gltf::convert::CheckFrames::Spread,
+            FramesArg::All => bvh2gltf::convert::CheckFrames::All,
+        },
+    };
+    let done = bvh2gltf::convert::convert(&options)?;
+    for w in &done.warnings {
+        eprintln!("bvh2gltf: warning: {w}");
+    }
+    if let Some(path) = &cli.report {
+        bvh2gltf::atomic_write(path, to_json(&done.report)?.as_bytes())?;
+    }
+    let check = &done.report.check;
+    if !cli.quiet {
+        let s = &done.report.survey;
+        println!(
+            "{}: {} vertices, {} joints, {:.2} s; body {:.3} m, {:?}-pose; check: {} frames, largest difference {:.4} mm (tolerance {:.1} mm), bind pose {:.4} mm",
+            done.out.display(),
+            check.file.vertices,
+            check.file.joints,
+            check.file.duration_secs,
+            s.stature_m,
+            s.pose,
+            check.frames,
+            check.max_difference_mm,
+            check.tolerance_mm,
+            check.file.bind_pose_error_m * 1e3,
+        );
+    }
+    if check.passed {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("bvh2gltf: check failed: the file deforms {:.4} mm from the expected motion (tolerance {:.1} mm)", check.max_difference_mm, check.tolerance_mm);
+        Ok(ExitCode::from(1))
+    }
 }
 
 #[cfg(test)]

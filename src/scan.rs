@@ -71,6 +71,9 @@ pub struct Survey {
     /// The map from file to scene.
     #[serde(skip)]
     pub frame: Frame,
+    /// Per vertex of the file, its body part (`None` for other pieces).
+    #[serde(skip)]
+    pub parts: Vec<Option<Part>>,
 }
 
 /// Sources of the orientation values.
@@ -211,6 +214,7 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
         warnings,
         joint_list: measured.joints.clone(),
         frame,
+        parts: measured.parts,
     })
 }
 

@@ -26,7 +26,7 @@ pub use parse::{parse_reader, parse_str};
 
 /// Index of a joint in [`Bvh::joints`]. Joints are stored in file order, so a parent always
 /// comes before its children.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
 pub struct JointId(pub u16);
 
 impl JointId {

@@ -1,0 +1,51 @@
+//! The binary chunk: byte runs appended 4-byte aligned, each with its buffer view.
+
+use gltf_json as json;
+use json::validation::{Checked::Valid, USize64};
+use json::Index;
+
+/// Collects the bytes of one buffer.
+pub(super) struct BinBuilder {
+    buffer: Index<json::Buffer>,
+    bytes: Vec<u8>,
+}
+
+impl BinBuilder {
+    pub(super) fn new(buffer: Index<json::Buffer>) -> Self {
+        BinBuilder { buffer, bytes: Vec::new() }
+    }
+
+    /// Appends `data` at a 4-byte boundary and adds its view.
+    pub(super) fn view(
+        &mut self,
+        root: &mut json::Root,
+        data: Vec<u8>,
+        target: Option<json::buffer::Target>,
+        stride: Option<usize>,
+    ) -> Index<json::buffer::View> {
+        while self.bytes.len() % 4 != 0 {
+            self.bytes.push(0);
+        }
+        let offset = self.bytes.len();
+        self.bytes.extend_from_slice(&data);
+        root.push(json::buffer::View {
+            buffer: self.buffer,
+            byte_length: USize64::from(data.len()),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: stride.map(json::buffer::Stride),
+            name: None,
+            target: target.map(Valid),
+            extensions: None,
+            extras: Default::default(),
+        })
+    }
+
+    /// The finished bytes, padded to 4; sets the buffer's length.
+    pub(super) fn finish(mut self, root: &mut json::Root) -> Vec<u8> {
+        while self.bytes.len() % 4 != 0 {
+            self.bytes.push(0);
+        }
+        root.buffers[self.buffer.value()].byte_length = USize64::from(self.bytes.len());
+        self.bytes
+    }
+}

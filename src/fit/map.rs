@@ -1,0 +1,314 @@
+//! Which BVH joint plays which body role, from the names real files use (CMU MotionBuilder
+//! and 3ds Max, Biovision, Second Life / Poser, Mixamo, MakeHuman, Unreal), with the hips
+//! found from the tree (the common ancestor of both legs and the head).
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::bvh::{Bvh, JointId};
+
+/// A body role a BVH joint can play. Sided roles come in left and right.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Role {
+    /// The pelvis: the root of legs and spine.
+    Hips,
+    /// The base of the neck.
+    Neck,
+    /// The head.
+    Head,
+    /// Clavicle base.
+    LeftShoulder,
+    /// Shoulder joint.
+    LeftUpperArm,
+    /// Elbow.
+    LeftLowerArm,
+    /// Wrist.
+    LeftHand,
+    /// Hip joint.
+    LeftUpperLeg,
+    /// Knee.
+    LeftLowerLeg,
+    /// Ankle.
+    LeftFoot,
+    /// Ball of the foot.
+    LeftToes,
+    /// Clavicle base.
+    RightShoulder,
+    /// Shoulder joint.
+    RightUpperArm,
+    /// Elbow.
+    RightLowerArm,
+    /// Wrist.
+    RightHand,
+    /// Hip joint.
+    RightUpperLeg,
+    /// Knee.
+    RightLowerLeg,
+    /// Ankle.
+    RightFoot,
+    /// Ball of the foot.
+    RightToes,
+}
+
+impl Role {
+    /// The body joint (as `measure` names it) this role coincides with.
+    pub fn body_joint(self) -> &'static str {
+        match self {
+            Role::Hips => "hips",
+            Role::Neck => "neck",
+            Role::Head => "head",
+            Role::LeftShoulder => "leftShoulder",
+            Role::LeftUpperArm => "leftUpperArm",
+            Role::LeftLowerArm => "leftLowerArm",
+            Role::LeftHand => "leftHand",
+            Role::LeftUpperLeg => "leftUpperLeg",
+            Role::LeftLowerLeg => "leftLowerLeg",
+            Role::LeftFoot => "leftFoot",
+            Role::LeftToes => "leftToes",
+            Role::RightShoulder => "rightShoulder",
+            Role::RightUpperArm => "rightUpperArm",
+            Role::RightLowerArm => "rightLowerArm",
+            Role::RightHand => "rightHand",
+            Role::RightUpperLeg => "rightUpperLeg",
+            Role::RightLowerLeg => "rightLowerLeg",
+            Role::RightFoot => "rightFoot",
+            Role::RightToes => "rightToes",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Left,
+    Right,
+}
+
+/// Splits a joint name into its side and a lower-case base without punctuation:
+/// `mixamorig:LeftUpLeg` is (left, `upleg`), `upperleg01.L` (left, `upperleg01`),
+/// `lShldr` (left, `shldr`), `thigh_l` (left, `thigh`).
+fn split_side(name: &str) -> (Option<Side>, String) {
+    let name = name.rsplit(':').next().unwrap_or(name);
+    let lower = name.to_ascii_lowercase();
+    let clean = |s: &str| s.chars().filter(char::is_ascii_alphanumeric).collect::<String>().to_ascii_lowercase();
+    for (prefix, side) in [("left", Side::Left), ("right", Side::Right)] {
+        if let Some(rest) = lower.strip_prefix(prefix) {
+            return (Some(side), clean(rest));
+        }
+    }
+    let trimmed = lower.trim_start_matches('_');
+    for (suffix, side) in [("l", Side::Left), ("r", Side::Right)] {
+        for sep in ['_', '.', '-', ' '] {
+            if let Some(rest) = trimmed.strip_suffix(&format!("{sep}{suffix}")) {
+                return (Some(side), clean(rest));
+            }
+        }
+    }
+    // `lShldr`, `LHipJoint`, `rForeArm`: a side letter before a capital.
+    let base = name.trim_start_matches('_');
+    let mut chars = base.chars();
+    if let (Some(first), Some(second)) = (chars.next(), chars.next()) {
+        let side = match first {
+            'l' | 'L' => Some(Side::Left),
+            'r' | 'R' => Some(Side::Right),
+            _ => None,
+        };
+        if side.is_some() && second.is_ascii_uppercase() {
+            return (side, clean(&base[1..]));
+        }
+        // CMU's `lhand`, `rhand`.
+        if side.is_some() && ["hand", "fingers", "thumb"].contains(&clean(&base[1..]).as_str()) {
+            return (side, clean(&base[1..]));
+        }
+    }
+    (None, clean(name))
+}
+
+/// Base names per sided role, most specific first.
+const SIDED: [(&[&str], Role, Role); 8] = [
+    (&["upperarm", "upperarm01", "uparm", "arm", "shldr"], Role::LeftUpperArm, Role::RightUpperArm),
+    (&["forearm", "lowerarm", "lowerarm01", "elbow", "lowarm", "loarm"], Role::LeftLowerArm, Role::RightLowerArm),
+    (&["wrist", "hand"], Role::LeftHand, Role::RightHand),
+    (&["upleg", "upperleg", "upperleg01", "thigh", "hip"], Role::LeftUpperLeg, Role::RightUpperLeg),
+    (&["leg", "lowerleg", "lowerleg01", "knee", "shin", "calf", "lowleg", "loleg"], Role::LeftLowerLeg, Role::RightLowerLeg),
+    (&["foot", "ankle"], Role::LeftFoot, Role::RightFoot),
+    (&["toebase", "toe", "toes", "ball"], Role::LeftToes, Role::RightToes),
+    (&["collar", "clavicle", "shoulder"], Role::LeftShoulder, Role::RightShoulder),
+];
+
+/// The joint of each role found, and what could not be found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mapping {
+    /// Role to BVH joint.
+    pub roles: BTreeMap<Role, JointId>,
+}
+
+impl Mapping {
+    /// The joint playing `role`.
+    pub fn get(&self, role: Role) -> Option<JointId> {
+        self.roles.get(&role).copied()
+    }
+
+    /// The role a joint plays, if any.
+    pub fn role_of(&self, joint: JointId) -> Option<Role> {
+        self.roles.iter().find(|(_, j)| **j == joint).map(|(r, _)| *r)
+    }
+}
+
+/// Every role.
+pub const ALL_ROLES: [Role; 19] = [
+    Role::Hips,
+    Role::Neck,
+    Role::Head,
+    Role::LeftShoulder,
+    Role::LeftUpperArm,
+    Role::LeftLowerArm,
+    Role::LeftHand,
+    Role::LeftUpperLeg,
+    Role::LeftLowerLeg,
+    Role::LeftFoot,
+    Role::LeftToes,
+    Role::RightShoulder,
+    Role::RightUpperArm,
+    Role::RightLowerArm,
+    Role::RightHand,
+    Role::RightUpperLeg,
+    Role::RightLowerLeg,
+    Role::RightFoot,
+    Role::RightToes,
+];
+
+/// Roles every humanoid must have.
+const REQUIRED: [Role; 13] = [
+    Role::Hips,
+    Role::Head,
+    Role::LeftUpperArm,
+    Role::LeftLowerArm,
+    Role::LeftHand,
+    Role::LeftUpperLeg,
+    Role::LeftLowerLeg,
+    Role::LeftFoot,
+    Role::RightUpperArm,
+    Role::RightLowerArm,
+    Role::RightHand,
+    Role::RightUpperLeg,
+    Role::RightLowerLeg,
+];
+
+/// True when `a` is `b` or an ancestor of it.
+pub fn is_ancestor(bvh: &Bvh, a: JointId, mut b: JointId) -> bool {
+    loop {
+        if a == b {
+            return true;
+        }
+        match bvh.joint(b).parent {
+            Some(p) => b = p,
+            None => return false,
+        }
+    }
+}
+
+/// Maps a BVH's joints onto body roles by name. `overrides` (role to joint name, from
+/// `--map`) win.
+///
+/// # Errors
+/// A sentence naming the roles that could not be found.
+pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, String> {
+    let names: Vec<(Option<Side>, String)> = bvh.joints.iter().map(|j| split_side(&j.name)).collect();
+    let mut roles: BTreeMap<Role, JointId> = BTreeMap::new();
+    let has = |base: &str, side: Side| names.iter().any(|(s, b)| *s == Some(side) && b == base);
+    for side in [Side::Left, Side::Right] {
+        // With a collar, "shoulder" is the upper arm (3ds Max, Biovision); without, it is
+        // the clavicle (MotionBuilder, Mixamo).
+        let collar = has("collar", side) || has("clavicle", side);
+        for (aliases, left, right) in SIDED {
+            let role = if side == Side::Left { left } else { right };
+            let mut aliases: Vec<&str> = aliases.to_vec();
+            if collar && role_is_upper_arm(role) {
+                aliases.push("shoulder");
+            }
+            if collar && role_is_shoulder(role) {
+                aliases.retain(|a| *a != "shoulder");
+            }
+            // A base that also names a joint further down the same chain is the deeper one
+            // (MakeHuman's `__UpLeg_L` stub above `UpLeg_L`).
+            let found = aliases.iter().find_map(|alias| {
+                names.iter().enumerate().rev().find(|(_, (s, b))| *s == Some(side) && b == alias).map(|(i, _)| i)
+            });
+            if let Some(i) = found {
+                roles.insert(role, JointId(i as u16));
+            }
+        }
+    }
+    let unsided = |aliases: &[&str]| {
+        aliases.iter().find_map(|alias| names.iter().position(|(s, b)| s.is_none() && b == alias))
+    };
+    if let Some(i) = unsided(&["head"]) {
+        roles.insert(Role::Head, JointId(i as u16));
+    }
+    if let Some(i) = unsided(&["lowerneck", "neck", "neck01", "neck1"]) {
+        roles.insert(Role::Neck, JointId(i as u16));
+    }
+    for (role, name) in overrides {
+        let id = bvh.find(name).ok_or_else(|| format!("the map names joint {name:?}, which the BVH does not have"))?;
+        roles.insert(*role, id);
+    }
+    // The hips: the deepest joint above both legs and the head.
+    if !overrides.contains_key(&Role::Hips) {
+        if let (Some(l), Some(r), Some(h)) =
+            (roles.get(&Role::LeftUpperLeg), roles.get(&Role::RightUpperLeg), roles.get(&Role::Head))
+        {
+            let hips = (0..bvh.joints.len())
+                .rev()
+                .map(|i| JointId(i as u16))
+                .find(|&a| is_ancestor(bvh, a, *l) && is_ancestor(bvh, a, *r) && is_ancestor(bvh, a, *h));
+            if let Some(hips) = hips {
+                roles.insert(Role::Hips, hips);
+            }
+        }
+    }
+    // A role below the hand or foot of its side is a finger or toe: it must sit on its chain.
+    let missing: Vec<&'static str> =
+        REQUIRED.iter().filter(|r| !roles.contains_key(r)).map(|r| r.body_joint()).collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "expected a humanoid skeleton, found no joint for {} (name them with --map)",
+            missing.join(", ")
+        ));
+    }
+    Ok(Mapping { roles })
+}
+
+fn role_is_upper_arm(r: Role) -> bool {
+    matches!(r, Role::LeftUpperArm | Role::RightUpperArm)
+}
+
+fn role_is_shoulder(r: Role) -> bool {
+    matches!(r, Role::LeftShoulder | Role::RightShoulder)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sides_and_bases_of_every_convention() {
+        let cases = [
+            ("LeftUpLeg", Some(Side::Left), "upleg"),
+            ("mixamorig1:RightForeArm", Some(Side::Right), "forearm"),
+            ("upperleg01.L", Some(Side::Left), "upperleg01"),
+            ("lShldr", Some(Side::Left), "shldr"),
+            ("thigh_r", Some(Side::Right), "thigh"),
+            ("LHipJoint", Some(Side::Left), "hipjoint"),
+            ("lhand", Some(Side::Left), "hand"),
+            ("lowerback", None, "lowerback"),
+            ("__UpLeg_L", Some(Side::Left), "upleg"),
+            ("spine_01", None, "spine01"),
+            ("Hips", None, "hips"),
+        ];
+        for (name, side, base) in cases {
+            assert_eq!(split_side(name), (side, base.to_owned()), "{name}");
+        }
+    }
+}
