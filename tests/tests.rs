@@ -12,6 +12,7 @@ mod util;
 
 mod bad_inputs;
 mod cli;
+mod convert;
 mod corpus;
 mod measure_accuracy;
 mod measure_generated;

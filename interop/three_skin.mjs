@@ -1,0 +1,63 @@
+// Loads a GLB with three.js's GLTFLoader in Node, plays its first animation with an
+// AnimationMixer and skins every vertex on the CPU (SkinnedMesh.applyBoneTransform) at the
+// given times. Prints {"times": [...], "positions": [[x, y, z, ...], ...]} (one flat array
+// per time, in the file's vertex order).
+//
+//   node three_skin.mjs FILE.glb 0,0.5,1.25
+import { readFileSync } from 'node:fs';
+import { dirname, join } from 'node:path';
+import { AnimationMixer, LoopOnce, Vector3 } from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+
+const [file, timeList] = process.argv.slice(2);
+let data;
+if (file.endsWith('.gltf')) {
+  // Node's loaders cannot fetch a file beside the document: pack the document and its one
+  // buffer into a GLB container in memory, which GLTFLoader parses the same way.
+  const doc = JSON.parse(readFileSync(file, 'utf8'));
+  if ((doc.buffers ?? []).length !== 1) throw new Error('expected one buffer');
+  const bin = readFileSync(join(dirname(file), decodeURIComponent(doc.buffers[0].uri)));
+  delete doc.buffers[0].uri;
+  const pad = (b, fill) => Buffer.concat([b, Buffer.alloc((4 - (b.length % 4)) % 4, fill)]);
+  const json = pad(Buffer.from(JSON.stringify(doc)), 0x20);
+  const body = pad(bin, 0);
+  const header = Buffer.alloc(12);
+  header.write('glTF', 0);
+  header.writeUInt32LE(2, 4);
+  header.writeUInt32LE(12 + 8 + json.length + 8 + body.length, 8);
+  const chunk = (b, type) => { const h = Buffer.alloc(8); h.writeUInt32LE(b.length, 0); h.write(type, 4); return Buffer.concat([h, b]); };
+  const glb = Buffer.concat([header, chunk(json, 'JSON'), chunk(body, 'BIN\0')]);
+  data = glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.byteLength);
+} else {
+  const bytes = readFileSync(file);
+  data = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+}
+const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(data, '', resolve, reject));
+let mesh = null;
+gltf.scene.traverse((o) => { if (o.isSkinnedMesh && !mesh) mesh = o; });
+if (!mesh) throw new Error('no SkinnedMesh');
+const mixer = new AnimationMixer(gltf.scene);
+if (gltf.animations.length) {
+  // Play once and hold the last frame, as glTF's sampling clamps past the last key.
+  const action = mixer.clipAction(gltf.animations[0]);
+  action.setLoop(LoopOnce, 1);
+  action.clampWhenFinished = true;
+  action.play();
+}
+const position = mesh.geometry.attributes.position;
+const times = timeList.split(',').map(Number);
+const v = new Vector3();
+const positions = times.map((t) => {
+  mixer.setTime(t);
+  gltf.scene.updateMatrixWorld(true);
+  mesh.skeleton.update();
+  const out = new Array(position.count * 3);
+  for (let i = 0; i < position.count; i++) {
+    v.fromBufferAttribute(position, i);
+    mesh.applyBoneTransform(i, v);
+    v.applyMatrix4(mesh.matrixWorld);
+    out[3 * i] = v.x; out[3 * i + 1] = v.y; out[3 * i + 2] = v.z;
+  }
+  return out;
+});
+process.stdout.write(JSON.stringify({ times, positions }));

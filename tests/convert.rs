@@ -1,0 +1,146 @@
+//! The conversion end to end, through the real binary: the crate's check, the Khronos
+//! glTF-Validator and three.js's GLTFLoader with CPU skinning, on the samples and (with
+//! `BVH2GLTF_CORPUS`) on every corpus body with every corpus motion.
+
+use std::path::{Path, PathBuf};
+
+use crate::util::{corpus, corpus_motions, node, root, run};
+
+/// three.js must place every vertex within this fraction of the bounding-box diagonal of
+/// the crate's own skinning.
+const THREE_AGREEMENT: f64 = 1e-5;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bvh2gltf-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// One line of the agreement table.
+struct Row {
+    check_mm: f64,
+    validator: Option<(u64, u64)>,
+    three: Option<f64>,
+}
+
+/// Converts, then verifies with the check, the validator and three.js.
+fn convert_and_verify(test: &str, scan: &Path, bvh: &Path, out: &Path) -> Row {
+    let report = out.with_extension("report.json");
+    let o = run(&[scan.to_str().unwrap(), bvh.to_str().unwrap(), out.to_str().unwrap(), "--report", report.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{} + {}: {}", scan.display(), bvh.display(), String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["check"]["passed"], true, "{r:#}");
+    let check_mm = r["check"]["max_difference_mm"].as_f64().unwrap();
+    let validator = node(test, "validate.mjs", &[out.to_str().unwrap()]).map(|text| {
+        let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+        assert_eq!((v["errors"].as_u64(), v["warnings"].as_u64()), (Some(0), Some(0)), "{v}");
+        (v["errors"].as_u64().unwrap(), v["warnings"].as_u64().unwrap())
+    });
+    let model = bvh2gltf::check::read(out).unwrap();
+    let d = model.duration_secs;
+    let times = [0.0, d * 0.25, d * 0.5, d * 0.8, d];
+    let list = times.iter().map(|t| format!("{t}")).collect::<Vec<_>>().join(",");
+    let three = node(test, "three_skin.mjs", &[out.to_str().unwrap(), &list]).map(|text| {
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut worst = 0.0f64;
+        for (k, &t) in times.iter().enumerate() {
+            let ours = model.skin(Some(t));
+            let (lo, hi) = ours.iter().fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
+            let diagonal = f64::from((hi - lo).length());
+            let theirs = v["positions"][k].as_array().unwrap();
+            assert_eq!(theirs.len(), ours.len() * 3);
+            for (i, p) in ours.iter().enumerate() {
+                let d: f64 = (0..3).map(|c| (f64::from(p[c]) - theirs[3 * i + c].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
+                worst = worst.max(d / diagonal);
+            }
+        }
+        assert!(worst <= THREE_AGREEMENT, "three.js differs by {worst:e} of the diagonal");
+        worst
+    });
+    Row { check_mm, validator, three }
+}
+
+fn print_row(name: &str, row: &Row) {
+    let validator = row.validator.map_or("not run".into(), |(e, w)| format!("{e} errors, {w} warnings"));
+    let three = row.three.map_or("not run".into(), |w| format!("{w:.1e} of diagonal"));
+    println!("{name:<60} check {:.4} mm | validator {validator} | three.js {three}", row.check_mm);
+}
+
+#[test]
+fn samples_convert_and_play_alike_everywhere() {
+    let dir = temp_dir("samples");
+    for ext in ["glb", "gltf"] {
+        let out = dir.join(format!("dancer.{ext}"));
+        let row = convert_and_verify("samples_convert", &root().join("samples/mannequin.obj"), &root().join("samples/dance.bvh"), &out);
+        print_row(&format!("mannequin.obj + dance.bvh -> .{ext}"), &row);
+    }
+    assert!(dir.join("dancer.bin").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn every_corpus_body_with_every_corpus_motion() {
+    let test = "every_corpus_body_with_every_corpus_motion";
+    let Some(corpus) = corpus(test) else { return };
+    let dir = temp_dir("corpus");
+    let mut bodies: Vec<PathBuf> = std::fs::read_dir(corpus.join("bodies"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "obj"))
+        .collect();
+    bodies.sort();
+    for body in &bodies {
+        for motion in corpus_motions(&corpus) {
+            let name = format!("{} + {}", body.file_stem().unwrap().to_string_lossy(), motion.file_stem().unwrap().to_string_lossy());
+            let out = dir.join(format!("{}.glb", name.replace(" + ", "__")));
+            let row = convert_and_verify(test, body, &motion, &out);
+            print_row(&name, &row);
+            std::fs::remove_file(&out).unwrap();
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn failed_conversions_leave_no_output_and_touch_no_input() {
+    let dir = temp_dir("failures");
+    let out = dir.join("out.glb");
+    let cases: [(&str, &str, &str); 3] = [
+        ("samples/mannequin.obj", "tests/data/not_a_humanoid.bvh", "expected a humanoid skeleton, found no joint for"),
+        ("tests/bad/obj/cube.obj", "samples/dance.bvh", "expected a standing human"),
+        ("samples/mannequin.obj", "samples/no_such.bvh", "samples/no_such.bvh: "),
+    ];
+    for (scan, bvh, message) in cases {
+        let before = std::fs::read(root().join(scan)).ok();
+        let o = run(&[scan, bvh, out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{scan} + {bvh}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.lines().next().unwrap_or("").contains(message), "{err}");
+        assert!(!out.exists(), "{scan} + {bvh} left an output");
+        assert_eq!(std::fs::read(root().join(scan)).ok(), before);
+    }
+    // The output may not be an input.
+    let copy = dir.join("scan.obj");
+    std::fs::copy(root().join("samples/mannequin.obj"), &copy).unwrap();
+    let o = run(&[copy.to_str().unwrap(), "samples/dance.bvh", copy.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(root().join("samples/mannequin.obj")).unwrap());
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "a temporary file was left behind");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn check_subcommand_verifies_a_written_file() {
+    let dir = temp_dir("check");
+    let out = dir.join("dancer.glb");
+    let o = run(&["samples/mannequin.obj", "samples/dance.bvh", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success());
+    let o = run(&["check", out.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["joints"], 31);
+    assert!(r["bind_pose_error_m"].as_f64().unwrap() < 1e-4);
+    let o = run(&["check", "samples/mannequin.obj"]);
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
