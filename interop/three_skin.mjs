@@ -10,28 +10,37 @@ import { AnimationMixer, LoopOnce, Vector3 } from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const [file, timeList] = process.argv.slice(2);
-let data;
+// Read the document and its one buffer from either container.
+let doc;
+let bin;
 if (file.endsWith('.gltf')) {
-  // Node's loaders cannot fetch a file beside the document: pack the document and its one
-  // buffer into a GLB container in memory, which GLTFLoader parses the same way.
-  const doc = JSON.parse(readFileSync(file, 'utf8'));
+  doc = JSON.parse(readFileSync(file, 'utf8'));
   if ((doc.buffers ?? []).length !== 1) throw new Error('expected one buffer');
-  const bin = readFileSync(join(dirname(file), decodeURIComponent(doc.buffers[0].uri)));
+  bin = readFileSync(join(dirname(file), decodeURIComponent(doc.buffers[0].uri)));
   delete doc.buffers[0].uri;
-  const pad = (b, fill) => Buffer.concat([b, Buffer.alloc((4 - (b.length % 4)) % 4, fill)]);
-  const json = pad(Buffer.from(JSON.stringify(doc)), 0x20);
-  const body = pad(bin, 0);
-  const header = Buffer.alloc(12);
-  header.write('glTF', 0);
-  header.writeUInt32LE(2, 4);
-  header.writeUInt32LE(12 + 8 + json.length + 8 + body.length, 8);
-  const chunk = (b, type) => { const h = Buffer.alloc(8); h.writeUInt32LE(b.length, 0); h.write(type, 4); return Buffer.concat([h, b]); };
-  const glb = Buffer.concat([header, chunk(json, 'JSON'), chunk(body, 'BIN\0')]);
-  data = glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.byteLength);
 } else {
-  const bytes = readFileSync(file);
-  data = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+  const glb = readFileSync(file);
+  const jsonLength = glb.readUInt32LE(12);
+  doc = JSON.parse(glb.subarray(20, 20 + jsonLength).toString('utf8'));
+  const binStart = 20 + jsonLength;
+  bin = binStart + 8 <= glb.length ? glb.subarray(binStart + 8, binStart + 8 + glb.readUInt32LE(binStart)) : Buffer.alloc(0);
 }
+// Decoding images needs a browser; geometry and skinning do not depend on them.
+delete doc.images;
+delete doc.textures;
+delete doc.samplers;
+for (const m of doc.materials ?? []) delete m.pbrMetallicRoughness?.baseColorTexture;
+// Node's loaders cannot fetch files beside a document: hand GLTFLoader one GLB in memory.
+const pad = (b, fill) => Buffer.concat([b, Buffer.alloc((4 - (b.length % 4)) % 4, fill)]);
+const json = pad(Buffer.from(JSON.stringify(doc)), 0x20);
+const body = pad(Buffer.from(bin), 0);
+const header = Buffer.alloc(12);
+header.write('glTF', 0);
+header.writeUInt32LE(2, 4);
+header.writeUInt32LE(12 + 8 + json.length + 8 + body.length, 8);
+const chunk = (b, type) => { const h = Buffer.alloc(8); h.writeUInt32LE(b.length, 0); h.write(type, 4); return Buffer.concat([h, b]); };
+const glb = Buffer.concat([header, chunk(json, 'JSON'), chunk(body, 'BIN\0')]);
+const data = glb.buffer.slice(glb.byteOffset, glb.byteOffset + glb.byteLength);
 const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(data, '', resolve, reject));
 let mesh = null;
 gltf.scene.traverse((o) => { if (o.isSkinnedMesh && !mesh) mesh = o; });
