@@ -52,11 +52,7 @@ pub fn bake(bvh: &Bvh, fit: &Fit) -> Clip {
                 rotations.push(q);
                 if let Some(t) = translations.as_mut() {
                     let local = local_translation(joint, values, fit.reading);
-                    t.push(if joint.is_root() {
-                        fit.root_translation(local)
-                    } else {
-                        fit.scale[j] * (c * local)
-                    });
+                    t.push(if joint.is_root() { fit.root_translation(local) } else { fit.scale[j] * (c * local) });
                 }
             }
             Track { rotations, translations }

@@ -70,6 +70,10 @@ pub struct CheckReport {
 /// The report of a conversion (`--report`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// BVH frames.
+    pub frames: usize,
+    /// Seconds per BVH frame.
+    pub frame_time_secs: f64,
     /// The scan's survey: units, axes, pose, measurements, joints.
     pub survey: Survey,
     /// BVH joint per role.
@@ -125,11 +129,16 @@ pub fn convert(options: &Options) -> Result<Conversion> {
     };
     let texture = mesh.texture.as_ref().and_then(|t| match std::fs::read(t) {
         Ok(bytes) => {
-            let mime = if t.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) { "image/png" } else { "image/jpeg" };
+            let mime =
+                if t.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) { "image/png" } else { "image/jpeg" };
             Some((bytes, mime.to_owned()))
         }
         Err(e) => {
-            warnings.push(format!("{}: texture {} could not be read ({e}); written without it", options.scan.display(), t.display()));
+            warnings.push(format!(
+                "{}: texture {} could not be read ({e}); written without it",
+                options.scan.display(),
+                t.display()
+            ));
             None
         }
     });
@@ -165,16 +174,20 @@ pub fn convert(options: &Options) -> Result<Conversion> {
     export::write(&asset, &options.out, Format::for_path(&options.out))?;
 
     let check = check_against(&options.out, &bvh, &fit, &asset, options.check_frames)?;
-    let mapping = fit
-        .mapping
-        .roles
-        .iter()
-        .map(|(r, j)| (r.body_joint().to_owned(), bvh.joint(*j).name.clone()))
-        .collect();
+    let mapping =
+        fit.mapping.roles.iter().map(|(r, j)| (r.body_joint().to_owned(), bvh.joint(*j).name.clone())).collect();
     Ok(Conversion {
         out: options.out.clone(),
         warnings,
-        report: Report { survey, mapping, bones: fit.bones.clone(), weight_regions: weights.regions, check },
+        report: Report {
+            frames: bvh.motion.frame_count(),
+            frame_time_secs: bvh.motion.frame_time_secs,
+            survey,
+            mapping,
+            bones: fit.bones.clone(),
+            weight_regions: weights.regions,
+            check,
+        },
     })
 }
 
@@ -235,7 +248,13 @@ fn split_vertices(mesh: &BodyMesh) -> (Vec<Corner>, Vec<[u32; 3]>) {
 
 /// The file's normals where it has them (rotated into the scene), else area-weighted normals
 /// of the welded surface.
-fn normals(mesh: &BodyMesh, survey: &Survey, vertices: &[Corner], positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+fn normals(
+    mesh: &BodyMesh,
+    survey: &Survey,
+    vertices: &[Corner],
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+) -> Vec<Vec3> {
     if !mesh.normals.is_empty() {
         let r = survey.frame.rotation;
         return vertices
@@ -282,13 +301,7 @@ pub fn pose_frame(bvh: &Bvh, fit: &Fit, frame: usize) -> Vec<Mat4> {
     out.iter().map(matrix).collect()
 }
 
-fn check_against(
-    path: &Path,
-    bvh: &Bvh,
-    fit: &Fit,
-    asset: &Asset,
-    which: CheckFrames,
-) -> Result<CheckReport> {
+fn check_against(path: &Path, bvh: &Bvh, fit: &Fit, asset: &Asset, which: CheckFrames) -> Result<CheckReport> {
     let model = check::read(path)?;
     let file = model.report();
     let n = bvh.motion.frame_count();
@@ -307,7 +320,9 @@ fn check_against(
         let skinning: Vec<Mat4> = pose.iter().zip(&bind_inverse).map(|(m, b)| *m * *b).collect();
         let time = asset.clip.times_secs.get(f).copied().unwrap_or(0.0);
         let theirs = model.skin(Some(time));
-        for ((p, (j, w)), got) in asset.positions.iter().zip(asset.skin_joints.iter().zip(&asset.skin_weights)).zip(&theirs) {
+        for ((p, (j, w)), got) in
+            asset.positions.iter().zip(asset.skin_joints.iter().zip(&asset.skin_weights)).zip(&theirs)
+        {
             let mut expected = Vec3::ZERO;
             for k in 0..4 {
                 if w[k] != 0.0 {
@@ -318,7 +333,13 @@ fn check_against(
         }
     }
     let passed = file.passes() && worst <= TOLERANCE_M;
-    Ok(CheckReport { file, frames: frames.len(), max_difference_mm: worst * 1e3, tolerance_mm: TOLERANCE_M * 1e3, passed })
+    Ok(CheckReport {
+        file,
+        frames: frames.len(),
+        max_difference_mm: worst * 1e3,
+        tolerance_mm: TOLERANCE_M * 1e3,
+        passed,
+    })
 }
 
 /// Reads a `--map` file: TOML with one key per role, named as `measure` names the joints,
@@ -329,16 +350,14 @@ fn check_against(
 /// role.
 pub fn read_map(path: &Path) -> Result<BTreeMap<Role, String>> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;
-    let table: BTreeMap<String, String> =
-        toml::from_str(&text).map_err(|e| Error::Usage(format!("{}: expected role = \"joint\" lines, found {e}", path.display())))?;
+    let table: BTreeMap<String, String> = toml::from_str(&text)
+        .map_err(|e| Error::Usage(format!("{}: expected role = \"joint\" lines, found {e}", path.display())))?;
     table
         .into_iter()
         .map(|(role, joint)| {
-            fit::map::ALL_ROLES
-                .iter()
-                .find(|r| r.body_joint() == role)
-                .map(|r| (*r, joint))
-                .ok_or_else(|| Error::Usage(format!("{}: expected a role such as leftUpperArm, found {role:?}", path.display())))
+            fit::map::ALL_ROLES.iter().find(|r| r.body_joint() == role).map(|r| (*r, joint)).ok_or_else(|| {
+                Error::Usage(format!("{}: expected a role such as leftUpperArm, found {role:?}", path.display()))
+            })
         })
         .collect()
 }

@@ -20,18 +20,18 @@
 pub mod bake;
 /// The body: OBJ intake, pieces, orientation, slicing and measurement.
 pub mod body;
+/// The drive skeleton: BVH reading, posing and analysis.
+pub mod bvh;
 /// The reference skinner: an independent reader of written glTF files.
 pub mod check;
 /// The conversion: every stage, then the check.
 pub mod convert;
-/// The drive skeleton: BVH reading, posing and analysis.
-pub mod bvh;
+/// Errors, locations and the crate's `Result`.
+pub mod error;
 /// The glTF writer.
 pub mod export;
 /// Skeleton coincidence: the BVH's bones scaled and turned onto the body's.
 pub mod fit;
-/// Errors, locations and the crate's `Result`.
-pub mod error;
 /// `inspect`: BVH summaries and posed frames.
 pub mod inspect;
 /// `measure`: a scan found, oriented and measured.

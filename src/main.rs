@@ -239,7 +239,10 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
     if check.passed {
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!("bvh2gltf: check failed: the file deforms {:.4} mm from the expected motion (tolerance {:.1} mm)", check.max_difference_mm, check.tolerance_mm);
+        eprintln!(
+            "bvh2gltf: check failed: the file deforms {:.4} mm from the expected motion (tolerance {:.1} mm)",
+            check.max_difference_mm, check.tolerance_mm
+        );
         Ok(ExitCode::from(1))
     }
 }

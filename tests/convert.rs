@@ -16,17 +16,49 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// Blender must place every vertex within this fraction of the bounding-box diagonal of the
+/// crate's own skinning, at key times (it blends quaternions by normalised lerp between keys).
+const BLENDER_AGREEMENT: f64 = 1e-4;
+
 /// One line of the agreement table.
 struct Row {
     check_mm: f64,
     validator: Option<(u64, u64)>,
     three: Option<f64>,
+    blender: Option<f64>,
+}
+
+/// The largest distance between our skinning and a client's at each time, as a fraction of
+/// the bounding-box diagonal.
+fn worst_against(model: &bvh2gltf::check::Model, times: &[f32], positions: &serde_json::Value) -> f64 {
+    let mut worst = 0.0f64;
+    for (k, &t) in times.iter().enumerate() {
+        let ours = model.skin(Some(t));
+        let (lo, hi) =
+            ours.iter().fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
+        let diagonal = f64::from((hi - lo).length());
+        let theirs = positions[k].as_array().unwrap();
+        assert_eq!(theirs.len(), ours.len() * 3);
+        for (i, p) in ours.iter().enumerate() {
+            let d: f64 =
+                (0..3).map(|c| (f64::from(p[c]) - theirs[3 * i + c].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
+            worst = worst.max(d / diagonal);
+        }
+    }
+    worst
 }
 
 /// Converts, then verifies with the check, the validator and three.js.
 fn convert_and_verify(test: &str, scan: &Path, bvh: &Path, out: &Path) -> Row {
     let report = out.with_extension("report.json");
-    let o = run(&[scan.to_str().unwrap(), bvh.to_str().unwrap(), out.to_str().unwrap(), "--report", report.to_str().unwrap(), "--quiet"]);
+    let o = run(&[
+        scan.to_str().unwrap(),
+        bvh.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{} + {}: {}", scan.display(), bvh.display(), String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["check"]["passed"], true, "{r:#}");
@@ -42,28 +74,38 @@ fn convert_and_verify(test: &str, scan: &Path, bvh: &Path, out: &Path) -> Row {
     let list = times.iter().map(|t| format!("{t}")).collect::<Vec<_>>().join(",");
     let three = node(test, "three_skin.mjs", &[out.to_str().unwrap(), &list]).map(|text| {
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let mut worst = 0.0f64;
-        for (k, &t) in times.iter().enumerate() {
-            let ours = model.skin(Some(t));
-            let (lo, hi) = ours.iter().fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
-            let diagonal = f64::from((hi - lo).length());
-            let theirs = v["positions"][k].as_array().unwrap();
-            assert_eq!(theirs.len(), ours.len() * 3);
-            for (i, p) in ours.iter().enumerate() {
-                let d: f64 = (0..3).map(|c| (f64::from(p[c]) - theirs[3 * i + c].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
-                worst = worst.max(d / diagonal);
-            }
-        }
+        let worst = worst_against(&model, &times, &v["positions"]);
         assert!(worst <= THREE_AGREEMENT, "three.js differs by {worst:e} of the diagonal");
         worst
     });
-    Row { check_mm, validator, three }
+    // Blender at key times: the times of BVH frames spread over the motion.
+    let keys = frame_times(&r);
+    let key_list = keys.iter().map(|t| format!("{t}")).collect::<Vec<_>>().join(",");
+    let blender = crate::util::blender(test, &[out.to_str().unwrap(), &key_list]).map(|v| {
+        let worst = worst_against(&model, &keys, &v["positions"]);
+        assert!(worst <= BLENDER_AGREEMENT, "Blender differs by {worst:e} of the diagonal");
+        worst
+    });
+    Row { check_mm, validator, three, blender }
+}
+
+/// Key times of four BVH frames from first to last, from the report's frame count and time.
+fn frame_times(report: &serde_json::Value) -> Vec<f32> {
+    let n = report["frames"].as_u64().unwrap_or(1).max(1) as usize;
+    let dt = report["frame_time_secs"].as_f64().unwrap_or(0.0);
+    let mut frames = vec![0, n / 3, 2 * n / 3, n - 1];
+    frames.dedup();
+    frames.into_iter().map(|f| (f as f64 * dt) as f32).collect()
 }
 
 fn print_row(name: &str, row: &Row) {
     let validator = row.validator.map_or("not run".into(), |(e, w)| format!("{e} errors, {w} warnings"));
-    let three = row.three.map_or("not run".into(), |w| format!("{w:.1e} of diagonal"));
-    println!("{name:<60} check {:.4} mm | validator {validator} | three.js {three}", row.check_mm);
+    let three = row.three.map_or("not run".into(), |w| format!("{w:.1e}"));
+    let blender = row.blender.map_or("not run".into(), |w| format!("{w:.1e}"));
+    println!(
+        "{name:<56} check {:.4} mm | validator {validator} | three.js {three} | Blender {blender} (of diagonal)",
+        row.check_mm
+    );
 }
 
 #[test]
@@ -71,7 +113,12 @@ fn samples_convert_and_play_alike_everywhere() {
     let dir = temp_dir("samples");
     for ext in ["glb", "gltf"] {
         let out = dir.join(format!("dancer.{ext}"));
-        let row = convert_and_verify("samples_convert", &root().join("samples/mannequin.obj"), &root().join("samples/dance.bvh"), &out);
+        let row = convert_and_verify(
+            "samples_convert",
+            &root().join("samples/mannequin.obj"),
+            &root().join("samples/dance.bvh"),
+            &out,
+        );
         print_row(&format!("mannequin.obj + dance.bvh -> .{ext}"), &row);
     }
     assert!(dir.join("dancer.bin").exists());
@@ -91,7 +138,11 @@ fn every_corpus_body_with_every_corpus_motion() {
     bodies.sort();
     for body in &bodies {
         for motion in corpus_motions(&corpus) {
-            let name = format!("{} + {}", body.file_stem().unwrap().to_string_lossy(), motion.file_stem().unwrap().to_string_lossy());
+            let name = format!(
+                "{} + {}",
+                body.file_stem().unwrap().to_string_lossy(),
+                motion.file_stem().unwrap().to_string_lossy()
+            );
             let out = dir.join(format!("{}.glb", name.replace(" + ", "__")));
             let row = convert_and_verify(test, body, &motion, &out);
             print_row(&name, &row);
@@ -170,7 +221,8 @@ fn uvs_and_texture_are_kept() {
     std::fs::write(dir.join("body.mtl"), "newmtl skin\nKd 1 1 1\nmap_Kd skin.png\n").unwrap();
     std::fs::write(dir.join("skin.png"), tiny_png()).unwrap();
     let out = dir.join("textured.glb");
-    let row = convert_and_verify("uvs_and_texture_are_kept", &dir.join("body.obj"), &root().join("samples/dance.bvh"), &out);
+    let row =
+        convert_and_verify("uvs_and_texture_are_kept", &dir.join("body.obj"), &root().join("samples/dance.bvh"), &out);
     print_row("textured mannequin + dance.bvh", &row);
     let (doc, _, images) = gltf::import(&out).unwrap();
     assert_eq!(images.len(), 1);

@@ -67,6 +67,27 @@ pub fn node(test: &str, script: &str, args: &[&str]) -> Option<String> {
     Some(String::from_utf8(out.stdout).expect("utf-8 output"))
 }
 
+/// Runs `interop/blender_skin.py` with the Python that has `bpy` (`BVH2GLTF_BLENDER_PYTHON`,
+/// which `scripts/test` sets) and returns its JSON. Without it: panics if required, else
+/// prints a notice and returns `None`.
+pub fn blender(test: &str, args: &[&str]) -> Option<serde_json::Value> {
+    let Some(python) = std::env::var_os("BVH2GLTF_BLENDER_PYTHON") else {
+        let why = "BVH2GLTF_BLENDER_PYTHON is not set (scripts/test installs bpy and sets it)";
+        assert!(!interop_required(), "{test}: {why}");
+        println!("SKIPPED {test}: {why}");
+        return None;
+    };
+    let out = Command::new(python)
+        .arg(root().join("interop/blender_skin.py"))
+        .args(args)
+        .output()
+        .expect("run Blender's Python");
+    assert!(out.status.success(), "blender_skin.py {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find_map(|l| l.strip_prefix("BLENDER_JSON ")).expect("Blender printed no result");
+    Some(serde_json::from_str(line).expect("Blender's JSON"))
+}
+
 /// Asserts `|a - b| <= eps`, printing both values and the difference.
 #[macro_export]
 macro_rules! assert_close {

@@ -115,10 +115,20 @@ pub fn read(path: &Path) -> Result<Model> {
         .nodes()
         .map(|n| {
             let (matrix, (t, r, s)) = match n.transform() {
-                gltf::scene::Transform::Matrix { matrix } => (Some(Mat4::from_cols_array_2d(&matrix)), ([0.0; 3], [0.0, 0.0, 0.0, 1.0], [1.0; 3])),
-                gltf::scene::Transform::Decomposed { translation, rotation, scale } => (None, (translation, rotation, scale)),
+                gltf::scene::Transform::Matrix { matrix } => {
+                    (Some(Mat4::from_cols_array_2d(&matrix)), ([0.0; 3], [0.0, 0.0, 0.0, 1.0], [1.0; 3]))
+                }
+                gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                    (None, (translation, rotation, scale))
+                }
             };
-            NodeTrs { parent: None, translation: Vec3::from_array(t), rotation: Quat::from_array(r), scale: Vec3::from_array(s), matrix }
+            NodeTrs {
+                parent: None,
+                translation: Vec3::from_array(t),
+                rotation: Quat::from_array(r),
+                scale: Vec3::from_array(s),
+                matrix,
+            }
         })
         .collect();
     for n in doc.nodes() {
@@ -136,8 +146,12 @@ pub fn read(path: &Path) -> Result<Model> {
             let times: Vec<f32> = r.read_inputs().ok_or_else(|| bad(path, "animation without times"))?.collect();
             duration_secs = duration_secs.max(times.last().copied().unwrap_or(0.0));
             let values = match r.read_outputs().ok_or_else(|| bad(path, "animation without values"))? {
-                gltf::animation::util::ReadOutputs::Translations(t) => Values::Translation(t.map(Vec3::from_array).collect()),
-                gltf::animation::util::ReadOutputs::Rotations(q) => Values::Rotation(q.into_f32().map(Quat::from_array).collect()),
+                gltf::animation::util::ReadOutputs::Translations(t) => {
+                    Values::Translation(t.map(Vec3::from_array).collect())
+                }
+                gltf::animation::util::ReadOutputs::Rotations(q) => {
+                    Values::Rotation(q.into_f32().map(Quat::from_array).collect())
+                }
                 gltf::animation::util::ReadOutputs::Scales(s) => Values::Scale(s.map(Vec3::from_array).collect()),
                 gltf::animation::util::ReadOutputs::MorphTargetWeights(_) => continue,
             };
@@ -148,7 +162,17 @@ pub fn read(path: &Path) -> Result<Model> {
     if joints.len() != positions.len() || weights.len() != positions.len() {
         return Err(bad(path, "expected JOINTS_0 and WEIGHTS_0 for every vertex"));
     }
-    Ok(Model { path: path.into(), positions, joints, weights, skin_nodes, inverse_bind, nodes, channels, duration_secs })
+    Ok(Model {
+        path: path.into(),
+        positions,
+        joints,
+        weights,
+        skin_nodes,
+        inverse_bind,
+        nodes,
+        channels,
+        duration_secs,
+    })
 }
 
 /// Samples keys at `t` by the glTF rules.
@@ -201,7 +225,8 @@ impl Model {
                 return m;
             }
             let n = &local[i];
-            let own = n.matrix.unwrap_or_else(|| Mat4::from_scale_rotation_translation(n.scale, n.rotation, n.translation));
+            let own =
+                n.matrix.unwrap_or_else(|| Mat4::from_scale_rotation_translation(n.scale, n.rotation, n.translation));
             let m = match n.parent {
                 Some(p) if depth < local.len() => resolve(p, local, world, depth + 1) * own,
                 _ => own,
@@ -239,8 +264,7 @@ impl Model {
 
     /// The file's own checks: weights, inverse bind matrices, the bind pose.
     pub fn report(&self) -> FileReport {
-        let max_weight_sum_error =
-            self.weights.iter().map(|w| (w.iter().sum::<f32>() - 1.0).abs()).fold(0.0, f32::max);
+        let max_weight_sum_error = self.weights.iter().map(|w| (w.iter().sum::<f32>() - 1.0).abs()).fold(0.0, f32::max);
         let rest = self.skin(None);
         let bind_pose_error_m = rest.iter().zip(&self.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
         let finite_and_invertible = self.inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12)
@@ -260,6 +284,8 @@ impl FileReport {
     /// True when the file's own data holds: weights sum to 1, matrices invert, the bind pose
     /// reproduces the mesh within [`TOLERANCE_M`].
     pub fn passes(&self) -> bool {
-        self.max_weight_sum_error <= WEIGHT_SUM_TOLERANCE && self.finite_and_invertible && self.bind_pose_error_m <= TOLERANCE_M
+        self.max_weight_sum_error <= WEIGHT_SUM_TOLERANCE
+            && self.finite_and_invertible
+            && self.bind_pose_error_m <= TOLERANCE_M
     }
 }

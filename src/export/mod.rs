@@ -123,14 +123,20 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
         },
         ..Default::default()
     };
-    let buffer = root.push(json::Buffer { byte_length: USize64(0), name: None, uri: bin_uri, extensions: None, extras: Default::default() });
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64(0),
+        name: None,
+        uri: bin_uri,
+        extensions: None,
+        extras: Default::default(),
+    });
     let mut bin = BinBuilder::new(buffer);
 
     // Mesh attributes.
-    let (pmin, pmax) = asset.positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
+    let (pmin, pmax) = asset
+        .positions
+        .iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
     let floats = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f32>>();
     let pos_view = bin.view(&mut root, bytemuck_f32(&floats(&asset.positions)), Some(Target::ArrayBuffer), None);
     let pos = root.push(accessor(
@@ -178,10 +184,21 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
             extensions: None,
             extras: Default::default(),
         });
-        let texture = root.push(json::Texture { name: None, sampler: None, source: image, extensions: None, extras: Default::default() });
+        let texture = root.push(json::Texture {
+            name: None,
+            sampler: None,
+            source: image,
+            extensions: None,
+            extras: Default::default(),
+        });
         root.push(json::Material {
             pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                base_color_texture: Some(json::texture::Info { index: texture, tex_coord: 0, extensions: None, extras: Default::default() }),
+                base_color_texture: Some(json::texture::Info {
+                    index: texture,
+                    tex_coord: 0,
+                    extensions: None,
+                    extras: Default::default(),
+                }),
                 metallic_factor: json::material::StrengthFactor(0.0),
                 ..Default::default()
             },
@@ -205,7 +222,8 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
     });
 
     // Joint nodes: node 1 + j is joint j; node 0 is the skinned mesh at the scene root.
-    let mesh_node = root.push(json::Node { mesh: Some(mesh), name: Some(asset.mesh_name.clone()), ..Default::default() });
+    let mesh_node =
+        root.push(json::Node { mesh: Some(mesh), name: Some(asset.mesh_name.clone()), ..Default::default() });
     let joint_nodes: Vec<Index<json::Node>> = asset
         .joints
         .iter()
@@ -245,7 +263,13 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
     let t_view = bin.view(&mut root, bytemuck_f32(times), None, None);
     let t_min = times.first().copied().unwrap_or(0.0);
     let t_max = times.last().copied().unwrap_or(0.0);
-    let input = root.push(accessor(t_view, times.len(), C::F32, T::Scalar, Some((serde_json::json!([t_min]), serde_json::json!([t_max])))));
+    let input = root.push(accessor(
+        t_view,
+        times.len(),
+        C::F32,
+        T::Scalar,
+        Some((serde_json::json!([t_min]), serde_json::json!([t_max]))),
+    ));
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
     for (k, track) in asset.clip.tracks.iter().enumerate() {
@@ -316,7 +340,8 @@ pub fn write(asset: &Asset, path: &Path, format: Format) -> Result<()> {
     match format {
         Format::Glb => {
             let (root, bin) = document(asset, None)?;
-            let json = json::serialize::to_vec(&root).map_err(|e| Error::Usage(format!("could not write JSON: {e}")))?;
+            let json =
+                json::serialize::to_vec(&root).map_err(|e| Error::Usage(format!("could not write JSON: {e}")))?;
             let glb = gltf::binary::Glb {
                 header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },
                 json: std::borrow::Cow::Owned(pad(json, b' ')),
@@ -329,7 +354,8 @@ pub fn write(asset: &Asset, path: &Path, format: Format) -> Result<()> {
             let bin_path = path.with_extension("bin");
             let uri = bin_path.file_name().map(|n| n.to_string_lossy().into_owned());
             let (root, bin) = document(asset, uri)?;
-            let json = json::serialize::to_vec_pretty(&root).map_err(|e| Error::Usage(format!("could not write JSON: {e}")))?;
+            let json = json::serialize::to_vec_pretty(&root)
+                .map_err(|e| Error::Usage(format!("could not write JSON: {e}")))?;
             crate::atomic_write(&bin_path, &bin)?;
             crate::atomic_write(path, &json).inspect_err(|_| {
                 let _ = std::fs::remove_file(&bin_path);

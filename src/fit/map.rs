@@ -131,7 +131,11 @@ const SIDED: [(&[&str], Role, Role); 8] = [
     (&["forearm", "lowerarm", "lowerarm01", "elbow", "lowarm", "loarm"], Role::LeftLowerArm, Role::RightLowerArm),
     (&["wrist", "hand"], Role::LeftHand, Role::RightHand),
     (&["upleg", "upperleg", "upperleg01", "thigh", "hip"], Role::LeftUpperLeg, Role::RightUpperLeg),
-    (&["leg", "lowerleg", "lowerleg01", "knee", "shin", "calf", "lowleg", "loleg"], Role::LeftLowerLeg, Role::RightLowerLeg),
+    (
+        &["leg", "lowerleg", "lowerleg01", "knee", "shin", "calf", "lowleg", "loleg"],
+        Role::LeftLowerLeg,
+        Role::RightLowerLeg,
+    ),
     (&["foot", "ankle"], Role::LeftFoot, Role::RightFoot),
     (&["toebase", "toe", "toes", "ball"], Role::LeftToes, Role::RightToes),
     (&["collar", "clavicle", "shoulder"], Role::LeftShoulder, Role::RightShoulder),
@@ -241,9 +245,8 @@ pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, Str
             }
         }
     }
-    let unsided = |aliases: &[&str]| {
-        aliases.iter().find_map(|alias| names.iter().position(|(s, b)| s.is_none() && b == alias))
-    };
+    let unsided =
+        |aliases: &[&str]| aliases.iter().find_map(|alias| names.iter().position(|(s, b)| s.is_none() && b == alias));
     if let Some(i) = unsided(&["head"]) {
         roles.insert(Role::Head, JointId(i as u16));
     }

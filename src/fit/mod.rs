@@ -95,7 +95,8 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
     let (up, _) = analyze::up_axis(bvh);
     let n = bvh.joints.len();
     let role_joint = |r: Role| mapping.get(r).ok_or_else(|| format!("no joint plays {}", r.body_joint()));
-    let body_at = |r: Role| body.get(r.body_joint()).copied().ok_or_else(|| format!("the body has no {}", r.body_joint()));
+    let body_at =
+        |r: Role| body.get(r.body_joint()).copied().ok_or_else(|| format!("the body has no {}", r.body_joint()));
 
     // Axes: the BVH's up becomes +Y, its left (right hip to left hip) +X.
     let lhip = rest_joints[role_joint(Role::LeftUpperLeg)?.index()];
@@ -259,7 +260,8 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
             let mut first = Vec::new();
             pose::world_transforms(bvh, Some(frame), reading, &mut first);
             let lowest = first.iter().map(|t| (scene_from_bvh * t.translation).y).fold(f32::INFINITY, f32::min);
-            let root_first = scene_from_bvh * pose::local_translation(bvh.joint(root), root_values(bvh, root, frame), reading);
+            let root_first =
+                scene_from_bvh * pose::local_translation(bvh.joint(root), root_values(bvh, root, frame), reading);
             let body_lowest = body.values().map(|p| p.y).fold(f32::INFINITY, f32::min);
             let root_height_above_lowest = root_first.y - lowest;
             Vec3::new(
