@@ -12,6 +12,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec2, Vec3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::orient::Given;
@@ -93,6 +94,8 @@ pub struct Conversion {
     pub out: PathBuf,
     /// Oddities accepted on the way.
     pub warnings: Vec<String>,
+    /// Each stage's name and its time, milliseconds.
+    pub timings_ms: Vec<(String, f64)>,
     /// Everything measured.
     pub report: Report,
 }
@@ -103,25 +106,53 @@ pub struct Conversion {
 /// Any input error (with its file and line), a BVH that is not a humanoid, a scan that is
 /// not a standing human, or a failure to write.
 pub fn convert(options: &Options) -> Result<Conversion> {
-    let bvh = crate::bvh::read(&options.bvh)?;
-    let mesh = obj::read(&options.scan)?;
+    convert_with_progress(options, &mut |_| {})
+}
+
+/// Times each stage and tells `on_stage` the name of each as it starts.
+struct Stages<'a> {
+    on_stage: &'a mut dyn FnMut(&str),
+    timings: Vec<(String, f64)>,
+}
+
+impl Stages<'_> {
+    fn run<T>(&mut self, name: &str, f: impl FnOnce() -> T) -> T {
+        (self.on_stage)(name);
+        let start = std::time::Instant::now();
+        let out = f();
+        self.timings.push((name.to_owned(), start.elapsed().as_secs_f64() * 1e3));
+        out
+    }
+}
+
+/// [`convert`], calling `on_stage` with each stage's name as it starts (for a progress
+/// display).
+///
+/// # Errors
+/// As [`convert`].
+pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) -> Result<Conversion> {
+    let mut stages = Stages { on_stage, timings: Vec::new() };
+    let bvh = stages.run("read BVH", || crate::bvh::read(&options.bvh))?;
+    let mesh = stages.run("read OBJ", || obj::read(&options.scan))?;
     if same_file(&options.out, &options.scan) || same_file(&options.out, &options.bvh) {
         return Err(Error::Usage(format!("{}: the output would overwrite an input", options.out.display())));
     }
-    let survey = survey_mesh(&mesh, &options.scan, options.given)?;
+    let survey = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
     let bvh_error = |problem: String| Error::Body { path: options.bvh.clone(), problem };
-    let mapping = fit::map::map(&bvh, &options.map).map_err(bvh_error)?;
     let body: BTreeMap<&str, Vec3> = survey.joint_list.iter().map(|(n, p)| (*n, *p)).collect();
-    let fit = fit::fit(&bvh, mapping, &body).map_err(bvh_error)?;
+    let fit = stages.run("coincide", || {
+        let mapping = fit::map::map(&bvh, &options.map).map_err(bvh_error)?;
+        fit::fit(&bvh, mapping, &body).map_err(bvh_error)
+    })?;
     let scene: Vec<Vec3> = mesh.positions.iter().map(|p| survey.frame.scene_from_file(*p)).collect();
-    let weights = skin::compute(&bvh, &fit, &scene, &survey.parts, survey.stature_m);
-    let clip = crate::bake::bake(&bvh, &fit);
+    let weights = stages.run("weight", || skin::compute(&bvh, &fit, &scene, &survey.parts, survey.stature_m));
+    let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
 
-    let (vertices, triangles) = split_vertices(&mesh);
+    let (vertices, triangles) = stages.run("split vertices", || split_vertices(&mesh));
     let positions: Vec<Vec3> = vertices.iter().map(|v| scene[v.position as usize]).collect();
-    let normals = normals(&mesh, &survey, &vertices, &positions, &triangles);
+    let normals = stages.run("normals", || normals(&mesh, &survey, &vertices, &positions, &triangles));
     let uvs: Vec<Vec2> = if mesh.texcoords.is_empty() {
         Vec::new()
     } else {
@@ -171,13 +202,16 @@ pub fn convert(options: &Options) -> Result<Conversion> {
         texture,
         mesh_name: options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned()),
     };
-    export::write(&asset, &options.out, Format::for_path(&options.out))?;
-
-    let check = check_against(&options.out, &bvh, &fit, &asset, options.check_frames)?;
+    // Only the asset is needed from here on; free the rest before writing and checking.
+    let weight_regions = weights.regions;
+    drop((mesh, scene, vertices));
+    stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
+    let check = stages.run("check", || check_against(&options.out, &bvh, &fit, &asset, options.check_frames))?;
     let mapping =
         fit.mapping.roles.iter().map(|(r, j)| (r.body_joint().to_owned(), bvh.joint(*j).name.clone())).collect();
     Ok(Conversion {
         out: options.out.clone(),
+        timings_ms: stages.timings,
         warnings,
         report: Report {
             frames: bvh.motion.frame_count(),
@@ -185,7 +219,7 @@ pub fn convert(options: &Options) -> Result<Conversion> {
             survey,
             mapping,
             bones: fit.bones.clone(),
-            weight_regions: weights.regions,
+            weight_regions,
             check,
         },
     })
@@ -262,16 +296,19 @@ fn normals(
             .map(|v| mesh.normals.get(v.normal as usize).map_or(Vec3::Y, |n| (r * *n).normalize_or(Vec3::Y)))
             .collect();
     }
-    let mut by_position: HashMap<[u32; 3], Vec3> = HashMap::new();
-    let key = |p: Vec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    // Accumulated per file position, so UV seams do not crease; a file that repeats a
+    // position on purpose (flat shading) keeps its facets.
+    let mut by_position = vec![Vec3::ZERO; mesh.positions.len()];
     for t in triangles {
         let [a, b, c] = t.map(|i| positions[i as usize]);
         let n = (b - a).cross(c - a);
-        for p in [a, b, c] {
-            *by_position.entry(key(p)).or_insert(Vec3::ZERO) += n;
+        for &i in t {
+            if let Some(acc) = vertices.get(i as usize).and_then(|v| by_position.get_mut(v.position as usize)) {
+                *acc += n;
+            }
         }
     }
-    positions.iter().map(|p| by_position.get(&key(*p)).map_or(Vec3::Y, |n| n.normalize_or(Vec3::Y))).collect()
+    vertices.iter().map(|v| by_position.get(v.position as usize).map_or(Vec3::Y, |n| n.normalize_or(Vec3::Y))).collect()
 }
 
 /// The pipeline's own pose of the coincided skeleton at a BVH frame: the BVH's world
@@ -320,17 +357,22 @@ fn check_against(path: &Path, bvh: &Bvh, fit: &Fit, asset: &Asset, which: CheckF
         let skinning: Vec<Mat4> = pose.iter().zip(&bind_inverse).map(|(m, b)| *m * *b).collect();
         let time = asset.clip.times_secs.get(f).copied().unwrap_or(0.0);
         let theirs = model.skin(Some(time));
-        for ((p, (j, w)), got) in
-            asset.positions.iter().zip(asset.skin_joints.iter().zip(&asset.skin_weights)).zip(&theirs)
-        {
-            let mut expected = Vec3::ZERO;
-            for k in 0..4 {
-                if w[k] != 0.0 {
-                    expected += w[k] * skinning[j[k] as usize].transform_point3(*p);
+        let frame_worst = asset
+            .positions
+            .par_iter()
+            .zip(asset.skin_joints.par_iter().zip(&asset.skin_weights))
+            .zip(&theirs)
+            .map(|((p, (j, w)), got)| {
+                let mut expected = Vec3::ZERO;
+                for k in 0..4 {
+                    if w[k] != 0.0 {
+                        expected += w[k] * skinning[j[k] as usize].transform_point3(*p);
+                    }
                 }
-            }
-            worst = worst.max(expected.distance(*got));
-        }
+                expected.distance(*got)
+            })
+            .reduce(|| 0.0, f32::max);
+        worst = worst.max(frame_worst);
     }
     let passed = file.passes() && worst <= TOLERANCE_M;
     Ok(CheckReport {

@@ -51,13 +51,30 @@ pub use error::{Error, Location, Result};
 /// # Errors
 /// [`Error::Io`] naming `path`.
 pub fn atomic_write(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    atomic_write_with(path, |w| std::io::Write::write_all(w, bytes))
+}
+
+/// [`atomic_write`] with the bytes streamed by `write` into a buffered writer.
+///
+/// # Errors
+/// [`Error::Io`] naming `path`.
+pub fn atomic_write_with(
+    path: &std::path::Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<()> {
     let io = |source| Error::Io { path: path.into(), source };
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
+    let result = std::fs::File::create(&tmp).and_then(|file| {
+        let mut w = std::io::BufWriter::new(file);
+        write(&mut w)?;
+        std::io::Write::flush(&mut w)?;
+        w.get_ref().sync_all()
+    });
+    if let Err(e) = result.and_then(|()| std::fs::rename(&tmp, path)) {
         let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+        return Err(io(e));
+    }
+    Ok(())
 }

@@ -212,7 +212,21 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             FramesArg::All => bvh2gltf::convert::CheckFrames::All,
         },
     };
-    let done = bvh2gltf::convert::convert(&options)?;
+    // A spinner naming the stage, on a terminal only.
+    let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.enable_steady_tick(std::time::Duration::from_millis(100));
+        bar
+    });
+    let result = bvh2gltf::convert::convert_with_progress(&options, &mut |stage| {
+        if let Some(bar) = &spinner {
+            bar.set_message(stage.to_owned());
+        }
+    });
+    if let Some(bar) = &spinner {
+        bar.finish_and_clear();
+    }
+    let done = result?;
     for w in &done.warnings {
         eprintln!("bvh2gltf: warning: {w}");
     }

@@ -5,7 +5,6 @@
 
 #![warn(clippy::indexing_slicing)]
 
-use std::collections::HashMap;
 use std::io::Cursor;
 use std::path::Path;
 
@@ -21,8 +20,18 @@ use crate::error::{Error, Result};
 /// [`Error::Io`] when the file cannot be read, [`Error::Obj`] when `tobj` rejects it,
 /// [`Error::Mesh`] when it parses but holds no usable triangles or non-finite positions.
 pub fn read(path: &Path) -> Result<BodyMesh> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.into(), source })?;
-    parse(&bytes, path)
+    let io = |source| Error::Io { path: path.into(), source };
+    let open = || std::fs::File::open(path).map(|f| std::io::BufReader::with_capacity(1 << 16, f)).map_err(io);
+    let loaded = load(&mut open()?, path);
+    let (models, materials) = match loaded {
+        Ok(ok) => ok,
+        Err(source) => {
+            let bytes = std::fs::read(path).map_err(io)?;
+            return Err(Error::Obj { path: path.into(), line: locate(&bytes, source), source });
+        }
+    };
+    let (file_positions, has_mtllib) = v_lines(open()?).map_err(io)?;
+    assemble(models, materials, file_positions, has_mtllib, path)
 }
 
 /// Parses OBJ bytes; `path` names the file in errors and anchors `mtllib` and textures.
@@ -30,16 +39,37 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
 /// # Errors
 /// As [`read`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
+    let (models, materials) = load(&mut Cursor::new(bytes), path).map_err(|source| Error::Obj {
+        path: path.into(),
+        line: locate(bytes, source),
+        source,
+    })?;
+    let (file_positions, has_mtllib) = v_lines(bytes).map_err(|source| Error::Io { path: path.into(), source })?;
+    assemble(models, materials, file_positions, has_mtllib, path)
+}
+
+type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>);
+
+fn load(reader: &mut impl std::io::BufRead, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let (models, materials) =
-        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |mtl| tobj::load_mtl(dir.join(mtl)))
-            .map_err(|source| Error::Obj { path: path.into(), line: locate(bytes, source), source })?;
+    tobj::load_obj_buf(reader, &options, |mtl| tobj::load_mtl(dir.join(mtl)))
+}
+
+/// Builds the mesh from what `tobj` read and the file's `v` lines.
+fn assemble(
+    models: Vec<tobj::Model>,
+    materials: std::result::Result<Vec<tobj::Material>, tobj::LoadError>,
+    file_positions: Vec<Vec3>,
+    has_mtllib: bool,
+    path: &Path,
+) -> Result<BodyMesh> {
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut warnings = Vec::new();
     let texture = match materials {
         Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(|t| dir.join(t.trim())),
         Err(e) => {
-            if bytes.windows(6).any(|w| w == b"mtllib") {
+            if has_mtllib {
                 warnings.push(format!("its material library could not be read ({e}); no texture"));
             }
             None
@@ -47,28 +77,36 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
     };
 
     // tobj numbers each group's vertices in order of first use; map them back to the order
-    // of the file's `v` lines, by position. Within a group, vertices at the same position are
+    // of the file's `v` lines, by position. Within a group, vertices at one position are
     // distinct `v` lines, taken in file order; a vertex shared by groups maps to one line.
-    let file_positions = v_lines(bytes);
-    let mut by_bits: HashMap<[u32; 3], Vec<u32>> = HashMap::with_capacity(file_positions.len());
-    for (i, p) in file_positions.iter().enumerate() {
-        by_bits.entry(bits(*p)).or_default().push(i as u32);
-    }
-    let mut positions = file_positions.clone();
+    // Sorted keys and a binary search, rather than a hash map of lists: no allocation per
+    // vertex.
+    let mut sorted: Vec<([u32; 3], u32)> =
+        file_positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
+    sorted.sort_unstable();
+    let mut positions = file_positions;
     let mut used = vec![false; positions.len()];
     let mut mesh = BodyMesh { texture, warnings, ..BodyMesh::default() };
+    let mut taken: Vec<u32> = vec![0; sorted.len()];
     for model in &models {
         let m = &model.mesh;
-        let mut taken: HashMap<[u32; 3], usize> = HashMap::new();
+        let mut touched: Vec<usize> = Vec::new();
         let local: Vec<u32> = m
             .positions
             .chunks_exact(3)
             .map(|c| {
                 let p = Vec3::from_slice(c);
                 let key = bits(p);
-                let nth = taken.entry(key).or_insert(0);
-                let slot = by_bits.get(&key).and_then(|v| v.get(*nth)).copied();
-                *nth += 1;
+                let first = sorted.partition_point(|(k, _)| *k < key);
+                let slot = sorted.get(first).filter(|(k, _)| *k == key).and_then(|_| {
+                    let nth = taken.get(first).copied().unwrap_or(0) as usize;
+                    let hit = sorted.get(first + nth).filter(|(k, _)| *k == key).map(|(_, i)| *i);
+                    if let Some(t) = taken.get_mut(first) {
+                        *t += 1;
+                        touched.push(first);
+                    }
+                    hit
+                });
                 let index = slot.unwrap_or_else(|| {
                     positions.push(p);
                     used.push(false);
@@ -80,6 +118,11 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
                 index
             })
             .collect();
+        for t in touched {
+            if let Some(x) = taken.get_mut(t) {
+                *x = 0;
+            }
+        }
         let first_triangle = mesh.triangles.len();
         let map = |i: u32| local.get(i as usize).copied().unwrap_or(u32::MAX);
         mesh.triangles.extend(m.indices.chunks_exact(3).map(|t| corners(t).map(map)));
@@ -123,19 +166,28 @@ fn bits(p: Vec3) -> [u32; 3] {
     [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
 }
 
-/// The positions of the file's `v` lines, in order, read as `tobj` reads them.
-fn v_lines(bytes: &[u8]) -> Vec<Vec3> {
-    let text = String::from_utf8_lossy(bytes);
-    text.lines()
-        .filter_map(|l| l.trim_start().strip_prefix("v "))
-        .filter_map(|rest| {
-            let mut it = rest.split_whitespace().map(|w| w.parse::<f32>().ok());
-            match (it.next().flatten(), it.next().flatten(), it.next().flatten()) {
-                (Some(x), Some(y), Some(z)) => Some(Vec3::new(x, y, z)),
-                _ => None,
+/// The positions of the file's `v` lines, in order, read as `tobj` reads them, streamed;
+/// and whether the file names a material library.
+fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<(Vec<Vec3>, bool)> {
+    let mut positions = Vec::new();
+    let mut has_mtllib = false;
+    let mut line = Vec::new();
+    loop {
+        line.clear();
+        if reader.read_until(b'\n', &mut line)? == 0 {
+            return Ok((positions, has_mtllib));
+        }
+        let Ok(text) = std::str::from_utf8(&line) else { continue };
+        let trimmed = text.trim_start();
+        if let Some(rest) = trimmed.strip_prefix("v ") {
+            let mut it = rest.split_whitespace().map(crate::bvh::parse::number);
+            if let (Some(Some(x)), Some(Some(y)), Some(Some(z))) = (it.next(), it.next(), it.next()) {
+                positions.push(Vec3::new(x, y, z));
             }
-        })
-        .collect()
+        } else if trimmed.starts_with("mtllib") {
+            has_mtllib = true;
+        }
+    }
 }
 
 /// How many more vertices a single-index mesh (one index per position, UV and normal) needs

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 
 pub mod analyze;
 mod lex;
-mod parse;
+pub(crate) mod parse;
 pub mod pose;
 
 pub use crate::space::Axis;

@@ -439,8 +439,9 @@ fn push_numbers<'a>(text: &'a str, limit: usize, out: &mut Vec<f32>) -> Result<u
     }
 }
 
-/// Parses a number of the file: finite, in `f32` range, correctly rounded.
-fn number(text: &str) -> Option<f32> {
+/// Parses a number of the file: finite, in `f32` range, correctly rounded (bit for bit what
+/// `str::parse::<f32>` gives, faster for plain decimals).
+pub(crate) fn number(text: &str) -> Option<f32> {
     plain_decimal(text.as_bytes()).or_else(|| text.parse::<f32>().ok().filter(|v| v.is_finite()))
 }
 

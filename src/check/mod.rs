@@ -9,6 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Quat, Vec3, Vec4};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
@@ -247,8 +248,8 @@ impl Model {
             .map(|(&n, ibm)| world.get(n).copied().unwrap_or(Mat4::IDENTITY) * *ibm)
             .collect();
         self.positions
-            .iter()
-            .zip(self.joints.iter().zip(&self.weights))
+            .par_iter()
+            .zip(self.joints.par_iter().zip(&self.weights))
             .map(|(p, (j, w))| {
                 let v = Vec4::new(p.x, p.y, p.z, 1.0);
                 let mut out = Vec4::ZERO;

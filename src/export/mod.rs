@@ -347,8 +347,9 @@ pub fn write(asset: &Asset, path: &Path, format: Format) -> Result<()> {
                 json: std::borrow::Cow::Owned(pad(json, b' ')),
                 bin: Some(std::borrow::Cow::Owned(bin)),
             };
-            let bytes = glb.to_vec().map_err(|e| Error::Usage(format!("could not write GLB: {e}")))?;
-            crate::atomic_write(path, &bytes)
+            crate::atomic_write_with(path, |w| {
+                glb.to_writer(w).map_err(|e| std::io::Error::other(format!("could not write GLB: {e}")))
+            })
         }
         Format::Gltf => {
             let bin_path = path.with_extension("bin");

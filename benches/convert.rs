@@ -1,0 +1,105 @@
+//! A whole conversion at scale: a generated 1M-vertex body with the longest corpus motion
+//! (`$BVH2GLTF_CORPUS/motions/biovision_boxing_toes.bvh`; without the corpus a generated
+//! 30-second dance). Prints each stage's time beside the time `tobj` alone takes to load the
+//! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
+//! `cargo bench --bench convert`. Targets: the whole conversion within 3 times the `tobj`
+//! load; peak heap within 3 times the output file.
+
+// A benchmark stops at the first failure, with the reason.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use bvh2gltf::body::measure::Pose;
+use bvh2gltf::convert::{convert_with_progress, Options};
+use bvh2gltf::space::Frame;
+use bvh2gltf::synth::body::{generate, to_obj, Params};
+use common::{LIVE, PEAK};
+
+mod common;
+
+fn main() {
+    let vertices: usize =
+        std::env::var("BVH2GLTF_BENCH_VERTICES").ok().and_then(|v| v.parse().ok()).unwrap_or(1_000_000);
+    let tmp = std::env::temp_dir().join(format!("bvh2gltf-convert-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let scan = tmp.join("body.obj");
+    std::fs::write(
+        &scan,
+        to_obj(&generate(&Params { pose: Pose::A, vertices, ..Params::default() }), &Frame::IDENTITY),
+    )
+    .unwrap();
+    let bvh: PathBuf = match std::env::var_os("BVH2GLTF_CORPUS") {
+        Some(dir) => PathBuf::from(dir).join("motions/biovision_boxing_toes.bvh"),
+        None => {
+            println!("BVH2GLTF_CORPUS is not set: a generated 30 s dance stands in for the corpus motion");
+            let p = tmp.join("dance.bvh");
+            std::fs::write(&p, bvh2gltf::synth::dance::bvh(30.0, 100, 120.0)).unwrap();
+            p
+        }
+    };
+    let options = tobj::LoadOptions { triangulate: true, ..Default::default() };
+    let mut tobj_ms = f64::INFINITY;
+    let tobj_base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(tobj_base, Ordering::Relaxed);
+    for _ in 0..3 {
+        let start = Instant::now();
+        let loaded = tobj::load_obj(&scan, &options).unwrap();
+        tobj_ms = tobj_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        drop(loaded);
+    }
+    let tobj_peak = PEAK.load(Ordering::Relaxed) - tobj_base;
+    let out = tmp.join("out.glb");
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let start = Instant::now();
+    // The peak of each stage, read when the next one starts.
+    let mut stage_peaks: Vec<(String, usize)> = Vec::new();
+    let mut current = String::from("start");
+    let done = convert_with_progress(
+        &Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() },
+        &mut |stage| {
+            stage_peaks.push((
+                std::mem::replace(&mut current, stage.to_owned()),
+                PEAK.swap(LIVE.load(Ordering::Relaxed), Ordering::Relaxed),
+            ));
+        },
+    )
+    .unwrap();
+    stage_peaks.push((current, PEAK.load(Ordering::Relaxed)));
+    let peak = stage_peaks.iter().map(|(_, p)| *p).max().unwrap_or(0).saturating_sub(base);
+    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    let out_bytes = std::fs::metadata(&out).map_or(0, |m| m.len());
+    let mb = |b: f64| b / 1e6;
+    println!(
+        "{} ({:.0} MB OBJ, {} vertices) + {} ({} frames), {} threads",
+        scan.display(),
+        mb(std::fs::metadata(&scan).map_or(0, |m| m.len()) as f64),
+        done.report.check.file.vertices,
+        bvh.file_name().unwrap_or_default().to_string_lossy(),
+        done.report.frames,
+        rayon::current_num_threads()
+    );
+    println!("  {:<16} {:>10.1} ms   (baseline)", "tobj load", tobj_ms);
+    for (stage, ms) in &done.timings_ms {
+        let stage_peak = stage_peaks.iter().find(|(s, _)| s == stage).map_or(0, |(_, p)| p.saturating_sub(base));
+        println!(
+            "  {stage:<16} {ms:>10.1} ms   {:>5.2} x tobj   peak heap {:>6.0} MB",
+            ms / tobj_ms,
+            mb(stage_peak as f64)
+        );
+    }
+    println!("  {:<16} {:>10.1} ms   {:>5.2} x tobj (target <= 3)", "whole conversion", total_ms, total_ms / tobj_ms);
+    println!(
+        "  peak heap {:.0} MB, output {:.0} MB: {:.2} x the output (target <= 3); tobj's load alone peaks at {:.0} MB ({:.2} x the output); check {:.4} mm",
+        mb(peak as f64),
+        mb(out_bytes as f64),
+        peak as f64 / out_bytes.max(1) as f64,
+        mb(tobj_peak as f64),
+        tobj_peak as f64 / out_bytes.max(1) as f64,
+        done.report.check.max_difference_mm
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+}
