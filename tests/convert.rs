@@ -272,3 +272,54 @@ fn tiny_png() -> Vec<u8> {
     chunk(&mut png, b"IEND", &[]);
     png
 }
+
+/// Root motion is scaled with the legs: a planted foot slides over the floor no more in the
+/// converted motion than in the BVH scaled to the body. Measured on the sample dance, and on
+/// the corpus walk with every corpus body.
+#[test]
+fn planted_feet_slide_no_more_than_in_the_bvh() {
+    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"))];
+    if let Some(c) = corpus("planted_feet_slide_no_more_than_in_the_bvh") {
+        for body in ["makehuman_hm08_base.obj", "smpl_male_tpose.obj", "rigged_figure_bindpose_derived.obj"] {
+            cases.push((c.join("bodies").join(body), c.join("motions/cmu_mb2010_walk_crlf.bvh")));
+        }
+    }
+    for (scan, motion) in cases {
+        let bvh = bvh2gltf::bvh::read(&motion).unwrap();
+        let survey = bvh2gltf::scan::survey(&scan, Default::default()).unwrap();
+        let body: std::collections::BTreeMap<&str, glam::Vec3> =
+            survey.joint_list.iter().map(|(n, p)| (*n, *p)).collect();
+        let mapping = bvh2gltf::fit::map::map(&bvh, &Default::default()).unwrap();
+        let fit = bvh2gltf::fit::fit(&bvh, mapping, &body).unwrap();
+        let mut slide = [0.0f32; 2];
+        for foot in [bvh2gltf::fit::Role::LeftFoot, bvh2gltf::fit::Role::RightFoot] {
+            let j = fit.mapping.get(foot).unwrap().index();
+            let mut world = Vec::new();
+            let mut ours = Vec::new();
+            let mut theirs = Vec::new();
+            for f in 0..bvh.motion.frame_count() {
+                ours.push(bvh2gltf::convert::pose_frame(&bvh, &fit, f)[j].w_axis.truncate());
+                bvh2gltf::bvh::pose::world_transforms(&bvh, bvh.motion.frame(f), fit.reading, &mut world);
+                theirs.push(fit.root_scale * (fit.scene_from_bvh * world[j].translation));
+            }
+            // Planted: the BVH's foot, scaled to the body, moves slower than 0.3 m/s.
+            let dt = bvh.motion.frame_time_secs as f32;
+            let xz = |p: glam::Vec3| glam::Vec2::new(p.x, p.z);
+            let planted = |k: usize| xz(theirs[k]).distance(xz(theirs[k - 1])) / dt < 0.3;
+            for k in 1..theirs.len() {
+                if planted(k) {
+                    slide[0] += xz(ours[k]).distance(xz(ours[k - 1]));
+                    slide[1] += xz(theirs[k]).distance(xz(theirs[k - 1]));
+                }
+            }
+        }
+        println!(
+            "{} + {}: planted feet slide {:.3} m converted, {:.3} m in the BVH scaled to the body",
+            scan.file_name().unwrap().to_string_lossy(),
+            motion.file_name().unwrap().to_string_lossy(),
+            slide[0],
+            slide[1]
+        );
+        assert!(slide[0] <= slide[1] * 1.1 + 0.01, "{slide:?}");
+    }
+}

@@ -181,7 +181,8 @@ fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<(Vec<Vec3>, boo
         let trimmed = text.trim_start();
         if let Some(rest) = trimmed.strip_prefix("v ") {
             // As tobj reads them, non-finite values included (the sanity check names them).
-            let mut it = rest.split_whitespace().map(|w| crate::bvh::parse::number(w).or_else(|| w.parse::<f32>().ok()));
+            let mut it =
+                rest.split_whitespace().map(|w| crate::bvh::parse::number(w).or_else(|| w.parse::<f32>().ok()));
             if let (Some(Some(x)), Some(Some(y)), Some(Some(z))) = (it.next(), it.next(), it.next()) {
                 positions.push(Vec3::new(x, y, z));
             }

@@ -243,14 +243,20 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
         world[i] = Transform { translation: position, rotation };
     }
 
-    // Root motion: scaled like the legs (hip height), recentred on the first frame, with the
-    // lowest joint of the first frame on the body's lowest joint height.
+    // Root motion: scaled like the legs, recentred on the first frame, with the lowest joint
+    // of the first frame on the body's lowest joint height.
     let root = bvh.roots().next().ok_or("the BVH has no root")?;
+    // Hip to ankle, vertically: the legs' own scale, so a planted foot stays planted.
     let root_scale = {
-        let bvh_hip = rest[hips.index()].y - rest.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
-        let body_hip = body_at(Role::Hips)?.y;
-        if bvh_hip > 1e-9 {
-            body_hip / bvh_hip
+        let ankles = [Role::LeftFoot, Role::RightFoot];
+        let mut body_leg = 0.0;
+        let mut bvh_leg = 0.0;
+        for foot in ankles {
+            body_leg += body_at(Role::Hips)?.y - body_at(foot)?.y;
+            bvh_leg += rest[hips.index()].y - rest[role_joint(foot)?.index()].y;
+        }
+        if bvh_leg > 1e-9 && body_leg > 0.0 {
+            body_leg / bvh_leg
         } else {
             overall
         }
