@@ -225,6 +225,26 @@ pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) 
     })
 }
 
+impl Conversion {
+    /// One line: what was written, the body found and the check's figures.
+    pub fn summary(&self) -> String {
+        let (s, c) = (&self.report.survey, &self.report.check);
+        format!(
+            "{}: {} vertices, {} joints, {:.2} s; body {:.3} m, {:?}-pose; check: {} frames, largest difference {:.4} mm (tolerance {:.1} mm), bind pose {:.4} mm",
+            self.out.display(),
+            c.file.vertices,
+            c.file.joints,
+            c.file.duration_secs,
+            s.stature_m,
+            s.pose,
+            c.frames,
+            c.max_difference_mm,
+            c.tolerance_mm,
+            c.file.bind_pose_error_m * 1e3,
+        )
+    }
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
         (Ok(a), Ok(b)) => a == b,

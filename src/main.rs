@@ -172,16 +172,7 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             if json {
                 println!("{}", to_json(&report)?);
             } else {
-                println!(
-                    "{}: {} vertices, {} joints, {:.3} s; weight sums within {:.1e}; bind pose within {:.4} mm; matrices {}",
-                    file.display(),
-                    report.vertices,
-                    report.joints,
-                    report.duration_secs,
-                    report.max_weight_sum_error,
-                    report.bind_pose_error_m * 1e3,
-                    if report.finite_and_invertible { "invertible" } else { "NOT invertible" }
-                );
+                println!("{}: {}", file.display(), report.summary());
             }
             Ok(if report.passes() { ExitCode::SUCCESS } else { ExitCode::from(1) })
         }
@@ -235,20 +226,7 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
     }
     let check = &done.report.check;
     if !cli.quiet {
-        let s = &done.report.survey;
-        println!(
-            "{}: {} vertices, {} joints, {:.2} s; body {:.3} m, {:?}-pose; check: {} frames, largest difference {:.4} mm (tolerance {:.1} mm), bind pose {:.4} mm",
-            done.out.display(),
-            check.file.vertices,
-            check.file.joints,
-            check.file.duration_secs,
-            s.stature_m,
-            s.pose,
-            check.frames,
-            check.max_difference_mm,
-            check.tolerance_mm,
-            check.file.bind_pose_error_m * 1e3,
-        );
+        println!("{}", done.summary());
     }
     if check.passed {
         Ok(ExitCode::SUCCESS)

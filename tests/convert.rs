@@ -323,3 +323,54 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
         assert!(slide[0] <= slide[1] * 1.1 + 0.01, "{slide:?}");
     }
 }
+
+/// Names no convention knows: the error names the missing roles, and `--map` supplies them.
+#[test]
+fn map_file_names_what_the_names_do_not() {
+    let dir = temp_dir("map");
+    let dance = std::fs::read_to_string(root().join("samples/dance.bvh")).unwrap();
+    let renamed = dance
+        .replace("JOINT LeftArm\n", "JOINT BrasGauche\n")
+        .replace("JOINT LeftForeArm\n", "JOINT AvantBrasGauche\n")
+        .replace("JOINT LeftHand\n", "JOINT MainGauche\n");
+    let bvh = dir.join("renamed.bvh");
+    std::fs::write(&bvh, renamed).unwrap();
+    let out = dir.join("out.glb");
+    let o = run(&["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("found no joint for leftUpperArm, leftLowerArm, leftHand (name them with --map)"), "{err}");
+    assert!(!out.exists());
+    let map = dir.join("map.toml");
+    std::fs::write(
+        &map,
+        "leftUpperArm = \"BrasGauche\"\nleftLowerArm = \"AvantBrasGauche\"\nleftHand = \"MainGauche\"\n",
+    )
+    .unwrap();
+    let report = dir.join("report.json");
+    let o = run(&[
+        "samples/mannequin.obj",
+        bvh.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["mapping"]["leftLowerArm"], "AvantBrasGauche");
+    // Weights: one region per joint that holds skin, and every vertex accounted for.
+    let regions = r["weight_regions"].as_object().unwrap();
+    assert!(regions.contains_key("AvantBrasGauche") && regions.contains_key("RightForeArm"), "{regions:?}");
+    let total: u64 = regions.values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(total, r["survey"]["mesh"]["vertices"].as_u64().unwrap());
+    assert_eq!(r["check"]["file"]["max_weight_sum_error"], 0.0);
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "leftElbowPit = \"X\"\n").unwrap();
+    let o =
+        run(&["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap(), "--map", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("expected a role such as leftUpperArm, found \"leftElbowPit\""));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -282,6 +282,19 @@ impl Model {
 }
 
 impl FileReport {
+    /// One line: counts and the figures of the file's own checks.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} vertices, {} joints, {:.3} s; weight sums within {:.1e}; bind pose within {:.4} mm; matrices {}",
+            self.vertices,
+            self.joints,
+            self.duration_secs,
+            self.max_weight_sum_error,
+            self.bind_pose_error_m * 1e3,
+            if self.finite_and_invertible { "invertible" } else { "NOT invertible" }
+        )
+    }
+
     /// True when the file's own data holds: weights sum to 1, matrices invert, the bind pose
     /// reproduces the mesh within [`TOLERANCE_M`].
     pub fn passes(&self) -> bool {
