@@ -324,7 +324,7 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
     }
 }
 
-/// Names no convention knows: the error names the missing roles, and `--map` supplies them.
+/// Names no convention knows are found by the tree's shape; `--map` overrides any role.
 #[test]
 fn map_file_names_what_the_names_do_not() {
     let dir = temp_dir("map");
@@ -336,36 +336,45 @@ fn map_file_names_what_the_names_do_not() {
     let bvh = dir.join("renamed.bvh");
     std::fs::write(&bvh, renamed).unwrap();
     let out = dir.join("out.glb");
-    let o = run(&["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("found no joint for leftUpperArm, leftLowerArm, leftHand (name them with --map)"), "{err}");
-    assert!(!out.exists());
-    let map = dir.join("map.toml");
-    std::fs::write(
-        &map,
-        "leftUpperArm = \"BrasGauche\"\nleftLowerArm = \"AvantBrasGauche\"\nleftHand = \"MainGauche\"\n",
-    )
-    .unwrap();
     let report = dir.join("report.json");
-    let o = run(&[
-        "samples/mannequin.obj",
-        bvh.to_str().unwrap(),
-        out.to_str().unwrap(),
-        "--map",
-        map.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert_eq!(r["mapping"]["leftLowerArm"], "AvantBrasGauche");
+    let convert = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "samples/mannequin.obj",
+            bvh.to_str().unwrap(),
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+    };
+    let r = convert(&[]);
+    assert_eq!(
+        (&r["mapping"]["leftUpperArm"], &r["mapping"]["leftLowerArm"], &r["mapping"]["leftHand"]),
+        (&"BrasGauche".into(), &"AvantBrasGauche".into(), &"MainGauche".into())
+    );
     // Weights: one region per joint that holds skin, and every vertex accounted for.
     let regions = r["weight_regions"].as_object().unwrap();
     assert!(regions.contains_key("AvantBrasGauche") && regions.contains_key("RightForeArm"), "{regions:?}");
     let total: u64 = regions.values().map(|v| v.as_u64().unwrap()).sum();
     assert_eq!(total, r["survey"]["mesh"]["vertices"].as_u64().unwrap());
     assert_eq!(r["check"]["file"]["max_weight_sum_error"], 0.0);
+    let map = dir.join("map.toml");
+    std::fs::write(&map, "leftHand = \"LeftFingerBase\"\n").unwrap();
+    let r = convert(&["--map", map.to_str().unwrap()]);
+    assert_eq!(r["mapping"]["leftHand"], "LeftFingerBase");
+    let o = run(&[
+        "samples/mannequin.obj",
+        "tests/data/not_a_humanoid.bvh",
+        out.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("the map names joint \"LeftFingerBase\", which the BVH does not have"));
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "leftElbowPit = \"X\"\n").unwrap();
     let o =
