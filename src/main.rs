@@ -25,15 +25,8 @@ struct Cli {
     /// The output: `.glb`, or `.gltf` with a `.bin` beside it.
     #[arg(required = true)]
     out: Option<PathBuf>,
-    /// The scan's length unit, instead of guessing: m, dm, cm, mm or in.
-    #[arg(long)]
-    units: Option<Units>,
-    /// The scan's up axis, instead of guessing: +y, -z, ...
-    #[arg(long, allow_hyphen_values = true)]
-    up: Option<SignedAxis>,
-    /// The axis the scan faces, instead of guessing.
-    #[arg(long, allow_hyphen_values = true)]
-    front: Option<SignedAxis>,
+    #[command(flatten)]
+    orientation: OrientationArgs,
     /// A TOML file naming the BVH joint of any role: `leftUpperArm = "LeftArm"`.
     #[arg(long, value_name = "FILE.toml")]
     map: Option<PathBuf>,
@@ -46,6 +39,26 @@ struct Cli {
     /// Print nothing but errors and warnings.
     #[arg(long)]
     quiet: bool,
+}
+
+/// What a user may fix instead of letting the scan's units and axes be guessed.
+#[derive(Debug, Clone, Copy, clap::Args)]
+struct OrientationArgs {
+    /// The scan's length unit, instead of guessing: m, dm, cm, mm or in.
+    #[arg(long)]
+    units: Option<Units>,
+    /// The scan's up axis, instead of guessing: +y, -z, ...
+    #[arg(long, allow_hyphen_values = true)]
+    up: Option<SignedAxis>,
+    /// The axis the scan faces, instead of guessing.
+    #[arg(long, allow_hyphen_values = true)]
+    front: Option<SignedAxis>,
+}
+
+impl OrientationArgs {
+    fn given(self) -> Given {
+        Given { up: self.up, front: self.front, units: self.units }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -79,15 +92,8 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
-        /// The scan's length unit, instead of guessing: m, dm, cm, mm or in.
-        #[arg(long)]
-        units: Option<Units>,
-        /// The scan's up axis, instead of guessing: +y, -z, ...
-        #[arg(long, allow_hyphen_values = true)]
-        up: Option<SignedAxis>,
-        /// The axis the body faces, instead of guessing.
-        #[arg(long, allow_hyphen_values = true)]
-        front: Option<SignedAxis>,
+        #[command(flatten)]
+        orientation: OrientationArgs,
         /// Also write the skeleton, in the scan's coordinates, as OBJ lines and markers.
         #[arg(long, value_name = "OUT.obj")]
         skeleton: Option<PathBuf>,
@@ -150,8 +156,8 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Some(Command::Measure { scan, json, units, up, front, skeleton }) => {
-            let survey = bvh2gltf::scan::survey(&scan, Given { up, front, units })?;
+        Some(Command::Measure { scan, json, orientation, skeleton }) => {
+            let survey = bvh2gltf::scan::survey(&scan, orientation.given())?;
             for w in &survey.warnings {
                 eprintln!("bvh2gltf: warning: {}: {w}", scan.display());
             }
@@ -196,7 +202,7 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         scan,
         bvh,
         out,
-        given: Given { up: cli.up, front: cli.front, units: cli.units },
+        given: cli.orientation.given(),
         map,
         check_frames: match cli.check_frames {
             FramesArg::Spread => bvh2gltf::convert::CheckFrames::Spread,
