@@ -142,14 +142,15 @@ pub fn compute(bvh: &Bvh, fit: &Fit, positions: &[Vec3], parts: &[Option<Part>],
                 }
             }
             Part::Torso => {
+                // The band between the highest spine joint at or below the vertex and the
+                // next one up; the nearer of its two boundaries is the one shared.
                 let k = spine.iter().rposition(|(_, q)| q.y <= p.y).unwrap_or(0);
                 let joint = spine.get(k).map_or(JointId(0), |s| s.0);
-                let below = k.checked_sub(1).and_then(|i| spine.get(i)).map(|s| (s.0, p.y - spine[k].1.y));
-                let above = spine.get(k + 1).map(|s| (spine[k].0, s.1.y - p.y));
-                let across = match (below, above) {
-                    (Some(b), Some(a)) if b.1 < a.1 => Some(b),
-                    (_, Some((_, d))) => spine.get(k + 1).map(|s| (s.0, d)),
-                    (b, None) => b,
+                let lower = k.checked_sub(1).and_then(|i| spine.get(i)).map(|below| (below.0, p.y - spine[k].1.y));
+                let upper = spine.get(k + 1).map(|above| (above.0, above.1.y - p.y));
+                let across = match (lower, upper) {
+                    (Some(l), Some(u)) => Some(if l.1 < u.1 { l } else { u }),
+                    (l, u) => l.or(u),
                 };
                 Region { joint, across }
             }
