@@ -461,6 +461,130 @@ mod tests {
         }
     }
 
+    /// The dance's CMU names rewritten in other conventions map onto the same joints.
+    #[test]
+    fn every_convention_maps_onto_the_same_joints() {
+        let text = crate::synth::dance::sample();
+        let cmu = map(&parse_str(&text).unwrap(), &BTreeMap::new()).unwrap();
+        let conventions: [(&str, &[(&str, &str)]); 4] = [
+            (
+                "Mixamo",
+                &[
+                    ("Hips", "mixamorig:Hips"),
+                    ("LeftUpLeg", "mixamorig:LeftUpLeg"),
+                    ("LeftLeg", "mixamorig:LeftLeg"),
+                    ("LeftFoot", "mixamorig:LeftFoot"),
+                    ("RightUpLeg", "mixamorig:RightUpLeg"),
+                    ("RightLeg", "mixamorig:RightLeg"),
+                    ("RightFoot", "mixamorig:RightFoot"),
+                    ("Spine", "mixamorig:Spine"),
+                    ("Neck", "mixamorig:Neck"),
+                    ("Head", "mixamorig:Head"),
+                    ("LeftShoulder", "mixamorig:LeftShoulder"),
+                    ("LeftArm", "mixamorig:LeftArm"),
+                    ("LeftForeArm", "mixamorig:LeftForeArm"),
+                    ("LeftHand", "mixamorig:LeftHand"),
+                    ("RightShoulder", "mixamorig:RightShoulder"),
+                    ("RightArm", "mixamorig:RightArm"),
+                    ("RightForeArm", "mixamorig:RightForeArm"),
+                    ("RightHand", "mixamorig:RightHand"),
+                ],
+            ),
+            (
+                "Second Life",
+                &[
+                    ("Hips", "hip"),
+                    ("LeftUpLeg", "lThigh"),
+                    ("LeftLeg", "lShin"),
+                    ("LeftFoot", "lFoot"),
+                    ("RightUpLeg", "rThigh"),
+                    ("RightLeg", "rShin"),
+                    ("RightFoot", "rFoot"),
+                    ("Spine", "abdomen"),
+                    ("Spine1", "chest"),
+                    ("Neck", "neck"),
+                    ("Head", "head"),
+                    ("LeftShoulder", "lCollar"),
+                    ("LeftArm", "lShldr"),
+                    ("LeftForeArm", "lForeArm"),
+                    ("LeftHand", "lHand"),
+                    ("RightShoulder", "rCollar"),
+                    ("RightArm", "rShldr"),
+                    ("RightForeArm", "rForeArm"),
+                    ("RightHand", "rHand"),
+                ],
+            ),
+            (
+                "Unreal",
+                &[
+                    ("Hips", "pelvis"),
+                    ("LeftUpLeg", "thigh_l"),
+                    ("LeftLeg", "calf_l"),
+                    ("LeftFoot", "foot_l"),
+                    ("LeftToeBase", "ball_l"),
+                    ("RightUpLeg", "thigh_r"),
+                    ("RightLeg", "calf_r"),
+                    ("RightFoot", "foot_r"),
+                    ("RightToeBase", "ball_r"),
+                    ("Spine", "spine_01"),
+                    ("Neck", "neck_01"),
+                    ("Head", "head"),
+                    ("LeftShoulder", "clavicle_l"),
+                    ("LeftArm", "upperarm_l"),
+                    ("LeftForeArm", "lowerarm_l"),
+                    ("LeftHand", "hand_l"),
+                    ("RightShoulder", "clavicle_r"),
+                    ("RightArm", "upperarm_r"),
+                    ("RightForeArm", "lowerarm_r"),
+                    ("RightHand", "hand_r"),
+                ],
+            ),
+            (
+                "MakeHuman",
+                &[
+                    ("LeftUpLeg", "upperleg01.L"),
+                    ("LeftLeg", "lowerleg01.L"),
+                    ("LeftFoot", "foot.L"),
+                    ("RightUpLeg", "upperleg01.R"),
+                    ("RightLeg", "lowerleg01.R"),
+                    ("RightFoot", "foot.R"),
+                    ("Neck", "neck01"),
+                    ("Head", "head"),
+                    ("LeftShoulder", "clavicle.L"),
+                    ("LeftArm", "upperarm01.L"),
+                    ("LeftForeArm", "lowerarm01.L"),
+                    ("LeftHand", "wrist.L"),
+                    ("RightShoulder", "clavicle.R"),
+                    ("RightArm", "upperarm01.R"),
+                    ("RightForeArm", "lowerarm01.R"),
+                    ("RightHand", "wrist.R"),
+                ],
+            ),
+        ];
+        for (convention, names) in conventions {
+            let mut renamed = String::new();
+            for line in text.lines() {
+                let t = line.trim_start();
+                let keyword = t.split_whitespace().next().unwrap_or("");
+                let name = t.split_whitespace().nth(1).unwrap_or("");
+                match names.iter().find(|(cmu, _)| *cmu == name) {
+                    Some((_, new)) if keyword == "JOINT" || keyword == "ROOT" => {
+                        renamed.push_str(&format!("{}{keyword} {new}\n", &line[..line.len() - t.len()]));
+                    }
+                    _ => {
+                        renamed.push_str(line);
+                        renamed.push('\n');
+                    }
+                }
+            }
+            let bvh = parse_str(&renamed).unwrap();
+            let mapping = map(&bvh, &BTreeMap::new()).unwrap_or_else(|e| panic!("{convention}: {e}"));
+            for role in REQUIRED {
+                assert_eq!(mapping.get(role), cmu.get(role), "{convention}: {role:?}");
+            }
+        }
+    }
+
     #[test]
     fn sides_and_bases_of_every_convention() {
         let cases = [
