@@ -125,8 +125,11 @@ impl Stages<'_> {
     }
 }
 
+/// How many stages [`convert_with_progress`] reports.
+pub const STAGES: u64 = 10;
+
 /// [`convert`], calling `on_stage` with each stage's name as it starts (for a progress
-/// display).
+/// display; there are [`STAGES`] of them).
 ///
 /// # Errors
 /// As [`convert`].

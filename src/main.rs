@@ -209,16 +209,22 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             FramesArg::All => bvh2gltf::convert::CheckFrames::All,
         },
     };
-    // A spinner naming the stage, on a terminal only.
+    // A bar over the stages, naming the current one, on a terminal only.
     let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
-        let bar = indicatif::ProgressBar::new_spinner();
+        let bar = indicatif::ProgressBar::new(bvh2gltf::convert::STAGES);
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
+            bar.set_style(style);
+        }
         bar.enable_steady_tick(std::time::Duration::from_millis(100));
         bar
     });
+    let mut started = 0u64;
     let result = bvh2gltf::convert::convert_with_progress(&options, &mut |stage| {
         if let Some(bar) = &spinner {
+            bar.set_position(started);
             bar.set_message(stage.to_owned());
         }
+        started += 1;
     });
     if let Some(bar) = &spinner {
         bar.finish_and_clear();

@@ -383,3 +383,23 @@ fn map_file_names_what_the_names_do_not() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("expected a role such as leftUpperArm, found \"leftElbowPit\""));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every frame checked, and the progress callback told of every stage.
+#[test]
+fn all_frames_check_and_every_stage_is_reported() {
+    let dir = temp_dir("stages");
+    let options = bvh2gltf::convert::Options {
+        scan: root().join("samples/mannequin.obj"),
+        bvh: root().join("samples/dance.bvh"),
+        out: dir.join("out.glb"),
+        check_frames: bvh2gltf::convert::CheckFrames::All,
+        ..Default::default()
+    };
+    let mut stages = Vec::new();
+    let done = bvh2gltf::convert::convert_with_progress(&options, &mut |s| stages.push(s.to_owned())).unwrap();
+    assert_eq!(stages.len() as u64, bvh2gltf::convert::STAGES, "{stages:?}");
+    assert_eq!(done.timings_ms.len(), stages.len());
+    assert_eq!(done.report.check.frames, 240);
+    assert!(done.report.check.passed, "{:?}", done.report.check);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
