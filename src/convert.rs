@@ -207,8 +207,15 @@ pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) 
     };
     // Only the asset is needed from here on; free the rest before writing and checking.
     let weight_regions = weights.regions;
-    drop((mesh, scene, vertices));
+    drop((mesh, scene, vertices, weights.joints, weights.weights));
     stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
+    // The check needs the positions, joints and weights; the rest can go before it reads
+    // the file back.
+    let mut asset = asset;
+    asset.normals = Vec::new();
+    asset.uvs = Vec::new();
+    asset.triangles = Vec::new();
+    asset.texture = None;
     let check = stages.run("check", || check_against(&options.out, &bvh, &fit, &asset, options.check_frames))?;
     let mapping =
         fit.mapping.roles.iter().map(|(r, j)| (r.body_joint().to_owned(), bvh.joint(*j).name.clone())).collect();

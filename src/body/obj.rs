@@ -53,7 +53,64 @@ type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::
 fn load(reader: &mut impl std::io::BufRead, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    tobj::load_obj_buf(reader, &options, |mtl| tobj::load_mtl(dir.join(mtl)))
+    let mut chunked = std::io::BufReader::with_capacity(1 << 16, Chunker::new(reader));
+    tobj::load_obj_buf(&mut chunked, &options, |mtl| tobj::load_mtl(dir.join(mtl)))
+}
+
+/// Faces per piece that `tobj` holds in its own (wide) form at once.
+const FACES_PER_CHUNK: usize = 1 << 16;
+
+/// Marks a group name that [`Chunker`] made: the rest is the file's own group name.
+const CHUNK_MARK: char = '\u{1}';
+
+/// Feeds `tobj` an OBJ with a `g` line repeating the current group's name (marked) after
+/// every [`FACES_PER_CHUNK`] faces. `tobj` keeps a whole group's faces in a wide form until
+/// the group ends (about 72 bytes a triangle); cut into pieces, a large single-group scan
+/// needs a fraction of that. [`assemble`] joins the pieces back into their group.
+struct Chunker<R> {
+    inner: R,
+    pending: Vec<u8>,
+    at: usize,
+    faces: usize,
+    group: String,
+}
+
+impl<R: std::io::BufRead> Chunker<R> {
+    fn new(inner: R) -> Self {
+        Chunker { inner, pending: Vec::new(), at: 0, faces: 0, group: String::new() }
+    }
+}
+
+impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.at >= self.pending.len() {
+            self.pending.clear();
+            self.at = 0;
+            let mut line = Vec::new();
+            if self.inner.read_until(b'\n', &mut line)? == 0 {
+                return Ok(0);
+            }
+            let trimmed = line.trim_ascii_start();
+            if trimmed.starts_with(b"f ") || trimmed.starts_with(b"f\t") {
+                self.faces += 1;
+                if self.faces > FACES_PER_CHUNK {
+                    self.faces = 1;
+                    self.pending.extend_from_slice(format!("g {CHUNK_MARK}{}\n", self.group).as_bytes());
+                }
+            } else if let Some(name) = trimmed.strip_prefix(b"o ").or_else(|| trimmed.strip_prefix(b"g ")) {
+                self.group = String::from_utf8_lossy(name).trim().to_owned();
+                self.faces = 0;
+            }
+            self.pending.extend_from_slice(&line);
+        }
+        let rest = self.pending.get(self.at..).unwrap_or_default();
+        let n = buf.len().min(rest.len());
+        for (to, from) in buf.iter_mut().zip(rest) {
+            *to = *from;
+        }
+        self.at += n;
+        Ok(n)
+    }
 }
 
 /// Builds the mesh from what `tobj` read and the file's `v` lines.
@@ -138,11 +195,16 @@ fn assemble(
             mesh.triangle_normals.resize(first_triangle, [u32::MAX; 3]);
             mesh.triangle_normals.extend(m.normal_indices.chunks_exact(3).map(|t| corners(t).map(|i| i + n_base)));
         }
-        mesh.groups.push(Group {
-            name: model.name.clone(),
-            first_triangle,
-            triangle_count: mesh.triangles.len() - first_triangle,
-        });
+        let count = mesh.triangles.len() - first_triangle;
+        match (model.name.strip_prefix(CHUNK_MARK), mesh.groups.last_mut()) {
+            // A piece cut by the chunker continues the group before it.
+            (Some(_), Some(last)) => last.triangle_count += count,
+            (piece, _) => mesh.groups.push(Group {
+                name: piece.unwrap_or(&model.name).to_owned(),
+                first_triangle,
+                triangle_count: count,
+            }),
+        }
     }
     if !mesh.triangle_texcoords.is_empty() {
         mesh.triangle_texcoords.resize(mesh.triangles.len(), [u32::MAX; 3]);

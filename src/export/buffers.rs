@@ -11,8 +11,10 @@ pub(super) struct BinBuilder {
 }
 
 impl BinBuilder {
-    pub(super) fn new(buffer: Index<json::Buffer>) -> Self {
-        BinBuilder { buffer, bytes: Vec::new() }
+    /// A builder that reserves `capacity` bytes, so a large buffer is not grown by
+    /// doubling (which would briefly hold it three times).
+    pub(super) fn with_capacity(buffer: Index<json::Buffer>, capacity: usize) -> Self {
+        BinBuilder { buffer, bytes: Vec::with_capacity(capacity) }
     }
 
     /// Appends `data` at a 4-byte boundary and adds its view.
@@ -23,14 +25,39 @@ impl BinBuilder {
         target: Option<json::buffer::Target>,
         stride: Option<usize>,
     ) -> Index<json::buffer::View> {
+        self.view_of(root, target, stride, |bytes| bytes.extend_from_slice(&data))
+    }
+
+    /// Appends little-endian floats without an intermediate copy, and adds their view.
+    pub(super) fn floats(
+        &mut self,
+        root: &mut json::Root,
+        values: impl Iterator<Item = f32>,
+        target: Option<json::buffer::Target>,
+    ) -> Index<json::buffer::View> {
+        self.view_of(root, target, None, |bytes| {
+            for v in values {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        })
+    }
+
+    fn view_of(
+        &mut self,
+        root: &mut json::Root,
+        target: Option<json::buffer::Target>,
+        stride: Option<usize>,
+        write: impl FnOnce(&mut Vec<u8>),
+    ) -> Index<json::buffer::View> {
         while self.bytes.len() % 4 != 0 {
             self.bytes.push(0);
         }
         let offset = self.bytes.len();
-        self.bytes.extend_from_slice(&data);
+        write(&mut self.bytes);
+        let length = self.bytes.len() - offset;
         root.push(json::buffer::View {
             buffer: self.buffer,
-            byte_length: USize64::from(data.len()),
+            byte_length: USize64::from(length),
             byte_offset: Some(USize64::from(offset)),
             byte_stride: stride.map(json::buffer::Stride),
             name: None,

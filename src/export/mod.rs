@@ -130,15 +130,28 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
         extensions: None,
         extras: Default::default(),
     });
-    let mut bin = BinBuilder::new(buffer);
+    let n = asset.positions.len();
+    let keys: usize = asset
+        .clip
+        .tracks
+        .iter()
+        .map(|t| t.rotations.len() * 16 + t.translations.as_ref().map_or(0, |v| v.len() * 12))
+        .sum();
+    let estimate = n * (12 + 12 + 8 * usize::from(!asset.uvs.is_empty()) + 8 + 16)
+        + asset.triangles.len() * 12
+        + asset.joints.len() * 64
+        + asset.clip.times_secs.len() * 4
+        + keys
+        + asset.texture.as_ref().map_or(0, |t| t.0.len())
+        + 64 * 16;
+    let mut bin = BinBuilder::with_capacity(buffer, estimate);
 
     // Mesh attributes.
     let (pmin, pmax) = asset
         .positions
         .iter()
         .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-    let floats = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f32>>();
-    let pos_view = bin.view(&mut root, bytemuck_f32(&floats(&asset.positions)), Some(Target::ArrayBuffer), None);
+    let pos_view = bin.floats(&mut root, asset.positions.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
     let pos = root.push(accessor(
         pos_view,
         asset.positions.len(),
@@ -146,14 +159,13 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
         T::Vec3,
         Some((serde_json::json!(pmin.to_array()), serde_json::json!(pmax.to_array()))),
     ));
-    let nrm_view = bin.view(&mut root, bytemuck_f32(&floats(&asset.normals)), Some(Target::ArrayBuffer), None);
+    let nrm_view = bin.floats(&mut root, asset.normals.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
     let nrm = root.push(accessor(nrm_view, asset.normals.len(), C::F32, T::Vec3, None));
     let mut attributes = std::collections::BTreeMap::new();
     attributes.insert(Valid(json::mesh::Semantic::Positions), pos);
     attributes.insert(Valid(json::mesh::Semantic::Normals), nrm);
     if !asset.uvs.is_empty() {
-        let uv: Vec<f32> = asset.uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]).collect();
-        let view = bin.view(&mut root, bytemuck_f32(&uv), Some(Target::ArrayBuffer), None);
+        let view = bin.floats(&mut root, asset.uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]), Some(Target::ArrayBuffer));
         let a = root.push(accessor(view, asset.uvs.len(), C::F32, T::Vec2, None));
         attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a);
     }
@@ -166,8 +178,7 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
     let j_view = bin.view(&mut root, joint_bytes, Some(Target::ArrayBuffer), None);
     let j_acc = root.push(accessor(j_view, asset.skin_joints.len(), if wide { C::U16 } else { C::U8 }, T::Vec4, None));
     attributes.insert(Valid(json::mesh::Semantic::Joints(0)), j_acc);
-    let w: Vec<f32> = asset.skin_weights.iter().flatten().copied().collect();
-    let w_view = bin.view(&mut root, bytemuck_f32(&w), Some(Target::ArrayBuffer), None);
+    let w_view = bin.floats(&mut root, asset.skin_weights.iter().flatten().copied(), Some(Target::ArrayBuffer));
     let w_acc = root.push(accessor(w_view, asset.skin_weights.len(), C::F32, T::Vec4, None));
     attributes.insert(Valid(json::mesh::Semantic::Weights(0)), w_acc);
     let indices: Vec<u8> = asset.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
@@ -243,8 +254,7 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
             node.children.get_or_insert_with(Vec::new).push(child);
         }
     }
-    let ibm: Vec<f32> = asset.joints.iter().flat_map(|j| j.joint_from_model.to_cols_array()).collect();
-    let ibm_view = bin.view(&mut root, bytemuck_f32(&ibm), None, None);
+    let ibm_view = bin.floats(&mut root, asset.joints.iter().flat_map(|j| j.joint_from_model.to_cols_array()), None);
     let ibm_acc = root.push(accessor(ibm_view, asset.joints.len(), C::F32, T::Mat4, None));
     let roots: Vec<Index<json::Node>> =
         asset.joints.iter().zip(&joint_nodes).filter(|(j, _)| j.parent.is_none()).map(|(_, n)| *n).collect();
@@ -260,7 +270,7 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
 
     // The animation.
     let times = &asset.clip.times_secs;
-    let t_view = bin.view(&mut root, bytemuck_f32(times), None, None);
+    let t_view = bin.floats(&mut root, times.iter().copied(), None);
     let t_min = times.first().copied().unwrap_or(0.0);
     let t_max = times.last().copied().unwrap_or(0.0);
     let input = root.push(accessor(
@@ -274,7 +284,7 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
     let mut channels = Vec::new();
     for (k, track) in asset.clip.tracks.iter().enumerate() {
         let mut add = |root: &mut json::Root, bin: &mut BinBuilder, values: Vec<f32>, type_, count, path| {
-            let view = bin.view(root, bytemuck_f32(&values), None, None);
+            let view = bin.floats(root, values.into_iter(), None);
             let output = root.push(accessor(view, count, C::F32, type_, None));
             samplers.push(json::animation::Sampler {
                 extensions: None,
@@ -325,10 +335,6 @@ pub fn document(asset: &Asset, bin_uri: Option<String>) -> Result<(json::Root, V
         return Err(Error::Usage(format!("the glTF document is invalid: {first}")));
     }
     Ok((root, bytes))
-}
-
-fn bytemuck_f32(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
 /// Writes the asset to `path`: `.glb`, or `.gltf` with `<stem>.bin` beside it. Atomic: on
