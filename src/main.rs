@@ -147,13 +147,7 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
                 ReadingArg::Absolute => Some(PositionReading::Absolute),
             };
             let summary = inspect::summarize(&bvh, &frames.unwrap_or_default(), reading)?;
-            if json {
-                let text = serde_json::to_string_pretty(&summary)
-                    .map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))?;
-                println!("{text}");
-            } else {
-                print!("{}", summary.to_text());
-            }
+            print_either(json, &summary, || summary.to_text())?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Measure { scan, json, orientation, skeleton }) => {
@@ -164,13 +158,7 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             if let Some(out) = skeleton {
                 bvh2gltf::scan::write_skeleton(&survey, &out)?;
             }
-            if json {
-                let text = serde_json::to_string_pretty(&survey)
-                    .map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))?;
-                println!("{text}");
-            } else {
-                print!("{}", survey.to_text());
-            }
+            print_either(json, &survey, || survey.to_text())?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Check { file, json }) => {
@@ -184,6 +172,16 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         }
         None => convert(cli),
     }
+}
+
+/// Prints `value` as JSON, or its text form.
+fn print_either<T: serde::Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) -> bvh2gltf::Result<()> {
+    if json {
+        println!("{}", to_json(value)?);
+    } else {
+        print!("{}", text());
+    }
+    Ok(())
 }
 
 fn to_json<T: serde::Serialize>(value: &T) -> bvh2gltf::Result<String> {

@@ -90,24 +90,19 @@ pub fn compute(bvh: &Bvh, fit: &Fit, positions: &[Vec3], parts: &[Option<Part>],
             chain.push((b.0, end));
         }
     };
-    let mut arms = Vec::new();
-    let mut legs = Vec::new();
-    for (shoulder, upper, lower, hand) in [
-        (Role::LeftShoulder, Role::LeftUpperArm, Role::LeftLowerArm, Role::LeftHand),
-        (Role::RightShoulder, Role::RightUpperArm, Role::RightLowerArm, Role::RightHand),
-    ] {
-        let mut c = chain_of(&[shoulder, upper, lower, hand]);
+    let limb = |roles: [Role; 4]| {
+        let mut c = chain_of(&roles);
         tip(&mut c);
-        arms.push(c);
-    }
-    for (upper, lower, foot, toes) in [
-        (Role::LeftUpperLeg, Role::LeftLowerLeg, Role::LeftFoot, Role::LeftToes),
-        (Role::RightUpperLeg, Role::RightLowerLeg, Role::RightFoot, Role::RightToes),
-    ] {
-        let mut c = chain_of(&[upper, lower, foot, toes]);
-        tip(&mut c);
-        legs.push(c);
-    }
+        c
+    };
+    let arms = [
+        limb([Role::LeftShoulder, Role::LeftUpperArm, Role::LeftLowerArm, Role::LeftHand]),
+        limb([Role::RightShoulder, Role::RightUpperArm, Role::RightLowerArm, Role::RightHand]),
+    ];
+    let legs = [
+        limb([Role::LeftUpperLeg, Role::LeftLowerLeg, Role::LeftFoot, Role::LeftToes]),
+        limb([Role::RightUpperLeg, Role::RightLowerLeg, Role::RightFoot, Role::RightToes]),
+    ];
     // The spine: the joints from the hips up to the neck (or head), by height.
     let mut spine: Vec<(JointId, Vec3)> = Vec::new();
     if let (Some(hips), Some(top)) = (role(Role::Hips), role(Role::Neck).or(role(Role::Head))) {

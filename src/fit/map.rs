@@ -53,6 +53,16 @@ pub enum Role {
 }
 
 impl Role {
+    /// True for the body's left side.
+    pub fn is_left(self) -> bool {
+        self.body_joint().starts_with("left")
+    }
+
+    /// True for the body's right side.
+    pub fn is_right(self) -> bool {
+        self.body_joint().starts_with("right")
+    }
+
     /// The body joint (as `measure` names it) this role coincides with.
     pub fn body_joint(self) -> &'static str {
         match self {

@@ -229,8 +229,8 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
                 // Type I joints: the spine (or the first target) leads; a left-right pair fixes
                 // the twist.
                 let main = many.iter().find(|p| matches!(p.2, Role::Neck | Role::Head)).unwrap_or(&many[0]);
-                let lefts: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| is_left(p.2)).collect();
-                let rights: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| is_right(p.2)).collect();
+                let lefts: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| p.2.is_left()).collect();
+                let rights: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| p.2.is_right()).collect();
                 match (lefts.first(), rights.first()) {
                     (Some(l), Some(r)) => arc_with_twist(main.0, main.1, l.0 - r.0, l.1 - r.1),
                     _ => arc(main.0, main.1),
@@ -310,34 +310,6 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
 fn root_values<'a>(bvh: &Bvh, root: JointId, frame: &'a [f32]) -> &'a [f32] {
     let j = bvh.joint(root);
     frame.get(j.first_channel..j.first_channel + j.channels.len()).unwrap_or(&[])
-}
-
-fn is_left(r: Role) -> bool {
-    matches!(
-        r,
-        Role::LeftShoulder
-            | Role::LeftUpperArm
-            | Role::LeftLowerArm
-            | Role::LeftHand
-            | Role::LeftUpperLeg
-            | Role::LeftLowerLeg
-            | Role::LeftFoot
-            | Role::LeftToes
-    )
-}
-
-fn is_right(r: Role) -> bool {
-    matches!(
-        r,
-        Role::RightShoulder
-            | Role::RightUpperArm
-            | Role::RightLowerArm
-            | Role::RightHand
-            | Role::RightUpperLeg
-            | Role::RightLowerLeg
-            | Role::RightFoot
-            | Role::RightToes
-    )
 }
 
 impl Fit {
