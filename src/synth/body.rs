@@ -286,7 +286,36 @@ type BlockMesh = (Vec<((u64, u64), Vec3)>, Vec<[(u64, u64); 3]>);
 /// A triangle of keyed vertices, a point inside the body and one outside, to orient it.
 type Made = ([((u64, u64), Vec3); 3], Vec3, Vec3);
 
+/// Polygonises the body's left half (x >= 0, the grid starting exactly on x = 0) and mirrors
+/// it: the mesh is symmetric, vertex for vertex. The plane x = 0 cuts both halves along the
+/// same grid edges, so the halves share their vertices there and the whole stays closed.
 fn polygonise(d: &Design, cell: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let half = Design {
+        solids: d.solids.clone(),
+        blend: d.blend,
+        joints: Vec::new(),
+        min: Vec3::new(0.0, d.min.y, d.min.z),
+        max: d.max,
+    };
+    let (mut positions, mut triangles) = polygonise_box(&half, cell);
+    let n = positions.len();
+    let mut mirror: Vec<u32> = Vec::with_capacity(n);
+    for i in 0..n {
+        let p = positions[i];
+        if p.x == 0.0 {
+            mirror.push(i as u32);
+        } else {
+            positions.push(Vec3::new(-p.x, p.y, p.z));
+            mirror.push((positions.len() - 1) as u32);
+        }
+    }
+    let mirrored: Vec<[u32; 3]> =
+        triangles.iter().map(|t| [mirror[t[0] as usize], mirror[t[2] as usize], mirror[t[1] as usize]]).collect();
+    triangles.extend(mirrored);
+    (positions, triangles)
+}
+
+fn polygonise_box(d: &Design, cell: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let n = ((d.max - d.min) / cell).ceil().as_uvec3() + 1;
     let (nx, ny, nz) = (n.x as usize, n.y as usize, n.z as usize);
     let blocks = |n: usize| (n - 1).div_ceil(BLOCK);
