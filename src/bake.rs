@@ -2,7 +2,7 @@
 //! axes, and the translation of the root and of joints with position channels, scaled as
 //! the fit says.
 //!
-//! Takes the [`Bvh`] and the [`Fit`]; returns a [`Clip`] with one key per BVH frame, times
+//! Takes the `Bvh` and the `Fit`; returns a `Clip` with one key per BVH frame, times
 //! from 0, quaternions unit length and sign-continuous between frames.
 
 use glam::{Quat, Vec3};

@@ -1,6 +1,6 @@
 //! `bvh2gltf inspect`: a summary of a BVH file, and world positions at chosen frames.
 //!
-//! Takes a [`Bvh`]; returns a serialisable [`Summary`] in the file's own units and axes, so
+//! Takes a `Bvh`; returns a serialisable `Summary` in the file's own units and axes, so
 //! that its positions can be compared joint by joint with other BVH readers.
 
 use serde::Serialize;

@@ -12,7 +12,7 @@
 //! - Quaternions are `[x, y, z, w]`, unit length.
 //! - Radians inside; degrees only as read from a BVH file.
 //! - Scene space is metres, right-handed, +Y up, the body facing +Z (glTF's front), feet on
-//!   y = 0. Only [`space`] converts units and axes; each reader keeps its file's own.
+//!   y = 0. Only `space` converts units and axes; each reader keeps its file's own.
 //! - BVH rotation channels compose in listed order: `Zrotation Xrotation Yrotation` is
 //!   `Rz * Rx * Ry`.
 

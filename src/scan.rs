@@ -1,7 +1,7 @@
 //! `bvh2gltf measure`: a scan read, its body found among its pieces, oriented, normalised
 //! and measured.
 //!
-//! Takes an OBJ path and what the flags fix; returns a serialisable [`Survey`] with the
+//! Takes an OBJ path and what the flags fix; returns a serialisable `Survey` with the
 //! joints both in scene space (metres, +Y up, facing +Z, feet on y = 0) and in the file's
 //! own coordinates and units.
 

@@ -2,8 +2,8 @@
 //! joints, and each vertex shared equally among the joints that influence it: `w = 1/n`.
 //!
 //! Takes the body in scene space with its measured parts and the coincided skeleton; returns
-//! [`SkinWeights`]: up to four (joint, weight) pairs per vertex. A vertex within
-//! [`BLEND_FRACTION`] of stature of a region's boundary is influenced by the joints on both
+//! `SkinWeights`: up to four (joint, weight) pairs per vertex. A vertex within
+//! `BLEND_FRACTION` of stature of a region's boundary is influenced by the joints on both
 //! sides; pieces apart from the body take the weights of the nearest body vertex.
 
 use std::collections::{BTreeMap, HashMap};

@@ -1,9 +1,9 @@
 //! The body: a scan read from OBJ, its connected components, its orientation and units, and
 //! the skeleton found in it by measurement (DESIGN §2).
 //!
-//! [`obj::read`] gives a [`BodyMesh`] in the file's units and axes; [`components`] finds its
-//! pieces; [`orient`] finds its units, up and front, which [`crate::space`] applies;
-//! [`measure`] slices the normalised body into contours and places the joints.
+//! `obj::read` gives a `BodyMesh` in the file's units and axes; `components` finds its
+//! pieces; `orient` finds its units, up and front, which `crate::space` applies;
+//! `measure` slices the normalised body into contours and places the joints.
 
 use std::path::{Path, PathBuf};
 

@@ -1,7 +1,7 @@
 //! The OBJ adapter: `tobj` reads the file; this module keeps the file's own vertex order,
 //! attaches the path to every error and checks what `tobj` does not.
 //!
-//! Takes an OBJ file; returns a [`BodyMesh`] in the file's own units and axes.
+//! Takes an OBJ file; returns a `BodyMesh` in the file's own units and axes.
 
 #![warn(clippy::indexing_slicing)]
 

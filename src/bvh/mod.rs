@@ -1,9 +1,9 @@
 //! The drive skeleton: a BVH file read faithfully (DESIGN §1).
 //!
-//! Takes a BVH file; returns a [`Bvh`]: the joint tree with OFFSETs and channels, End Sites,
+//! Takes a BVH file; returns a `Bvh`: the joint tree with OFFSETs and channels, End Sites,
 //! and the motion as one `f32` per channel per frame. Everything here is in the file's own
-//! units and axes, with Euler angles in degrees as written; [`pose`] turns a frame into world
-//! transforms (radians inside) and [`analyze`] finds what the file does not declare (its up
+//! units and axes, with Euler angles in degrees as written; `pose` turns a frame into world
+//! transforms (radians inside) and `analyze` finds what the file does not declare (its up
 //! axis, its height, how its position channels are meant).
 
 use std::fmt;

@@ -1,6 +1,6 @@
 //! The BVH grammar: HIERARCHY (ROOT, JOINT, End Site, OFFSET, CHANNELS) and MOTION.
 //!
-//! Pure: takes text, returns a [`Bvh`] or a [`ParseError`] with its line. The hierarchy is
+//! Pure: takes text, returns a `Bvh` or a `ParseError` with its line. The hierarchy is
 //! walked with an explicit stack, so nesting depth is bounded by memory, not by the call stack;
 //! no count written in the file is used to size an allocation without a bound from the file's
 //! real length.

@@ -3,7 +3,7 @@
 //! A joint's local rotation is the product of its rotation channels in the order listed, with
 //! column vectors: `Zrotation Xrotation Yrotation` is `Rz * Rx * Ry`. Degrees in the file,
 //! radians here. Its local translation is its OFFSET with the position channels applied as the
-//! file's [`PositionReading`] says. `world_from_joint = world_from_parent * parent_from_joint`.
+//! file's `PositionReading` says. `world_from_joint = world_from_parent * parent_from_joint`.
 
 use glam::{Quat, Vec3};
 

@@ -1,7 +1,7 @@
 //! The glTF 2.0 writer (DESIGN §5): a skinned mesh, its joint nodes in the bind pose and one
 //! animation, as `.glb` (one file) or `.gltf` with a `.bin` beside it.
 //!
-//! Takes an [`Asset`] in scene space; assembles a `gltf_json::Root` with `Root::push`,
+//! Takes an `Asset` in scene space; assembles a `gltf_json::Root` with `Root::push`,
 //! validates it with gltf-json's own `Validate`, and writes atomically. The document is
 //! byte-deterministic: nothing here iterates a hash map.
 

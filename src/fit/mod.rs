@@ -2,8 +2,8 @@
 //! skeleton, brought into scene space, its bones scaled to the body's lengths and turned onto
 //! the body's bones, walking from the root down.
 //!
-//! Takes a [`Bvh`] (file units and axes) and the measured body joints (scene space); returns
-//! a [`Fit`]: per joint the scaled offset and bind rotation whose forward kinematics puts the
+//! Takes a `Bvh` (file units and axes) and the measured body joints (scene space); returns
+//! a `Fit`: per joint the scaled offset and bind rotation whose forward kinematics puts the
 //! drive joints on the body joints, the axis change from the BVH to the scene, and a report.
 
 use std::collections::BTreeMap;
