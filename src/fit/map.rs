@@ -193,22 +193,12 @@ pub const ALL_ROLES: [Role; 19] = [
     Role::RightToes,
 ];
 
-/// Roles every humanoid must have.
-const REQUIRED: [Role; 13] = [
-    Role::Hips,
-    Role::Head,
-    Role::LeftUpperArm,
-    Role::LeftLowerArm,
-    Role::LeftHand,
-    Role::LeftUpperLeg,
-    Role::LeftLowerLeg,
-    Role::LeftFoot,
-    Role::RightUpperArm,
-    Role::RightLowerArm,
-    Role::RightHand,
-    Role::RightUpperLeg,
-    Role::RightLowerLeg,
-];
+/// Roles every humanoid must have: all but the neck, the clavicles and the toes.
+fn required() -> impl Iterator<Item = Role> {
+    ALL_ROLES.into_iter().filter(|r| {
+        !matches!(r, Role::Neck | Role::LeftShoulder | Role::RightShoulder | Role::LeftToes | Role::RightToes)
+    })
+}
 
 /// True when `a` is `b` or an ancestor of it.
 pub fn is_ancestor(bvh: &Bvh, a: JointId, mut b: JointId) -> bool {
@@ -281,13 +271,12 @@ pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, Str
             }
         }
     }
-    if REQUIRED.iter().any(|r| !roles.contains_key(r)) {
+    if required().any(|r| !roles.contains_key(&r)) {
         for (role, joint) in by_topology(bvh) {
             roles.entry(role).or_insert(joint);
         }
     }
-    let missing: Vec<&'static str> =
-        REQUIRED.iter().filter(|r| !roles.contains_key(r)).map(|r| r.body_joint()).collect();
+    let missing: Vec<&'static str> = required().filter(|r| !roles.contains_key(r)).map(|r| r.body_joint()).collect();
     if !missing.is_empty() {
         return Err(format!(
             "expected a humanoid skeleton, found no joint for {} (name them with --map)",
@@ -589,7 +578,7 @@ mod tests {
             }
             let bvh = parse_str(&renamed).unwrap();
             let mapping = map(&bvh, &BTreeMap::new()).unwrap_or_else(|e| panic!("{convention}: {e}"));
-            for role in REQUIRED {
+            for role in required() {
                 assert_eq!(mapping.get(role), cmu.get(role), "{convention}: {role:?}");
             }
         }

@@ -150,11 +150,17 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
     }
     // Below a role with no role beneath (fingers, toe ends, the head's children) and along
     // the spine above a branch: the parent's scale.
+    // Whether a joint has a role joint below it, in one pass from the leaves up (children
+    // come after their parents).
+    let mut role_below = vec![false; n];
+    for i in (0..n).rev() {
+        if let Some(p) = bvh.joints[i].parent {
+            role_below[p.index()] |= role_below[i] || role_of[i].is_some();
+        }
+    }
     for i in 0..n {
-        let j = JointId(i as u16);
-        let below_roles = (0..n).any(|k| role_of[k].is_some() && k != i && map::is_ancestor(bvh, j, JointId(k as u16)));
-        if role_of[i].is_none() && !below_roles {
-            if let Some(p) = bvh.joint(j).parent {
+        if role_of[i].is_none() && !role_below[i] {
+            if let Some(p) = bvh.joints[i].parent {
                 scale[i] = scale[p.index()];
             }
         }
