@@ -4,6 +4,7 @@
 //! - `truncated`: cut and corrupted inputs end in `Ok` or a clean error, never a panic.
 //! - `corpus`: the real files of `BVH2GLTF_CORPUS` read with the facts their README states.
 //! - `threejs`: world positions agree with three.js's BVHLoader.
+//! - `regression`: the sample conversion gives the values recorded in `tests/data`.
 
 // Tests may unwrap: a failure is the test failing, with the value shown.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -16,5 +17,6 @@ mod convert;
 mod corpus;
 mod measure_accuracy;
 mod measure_generated;
+mod regression;
 mod threejs;
 mod truncated;
