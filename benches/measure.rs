@@ -44,7 +44,7 @@ fn main() {
         let options = tobj::LoadOptions { triangulate: true, ..Default::default() };
         let (tobj_ms, _) = best_of(runs, || tobj::load_obj(&path, &options).unwrap());
         let (read_ms, mesh) = best_of(runs, || obj::read(&path).unwrap());
-        let (measure_ms, survey) =
+        let (measure_ms, (_, survey)) =
             best_of(runs, || survey_mesh(&mesh, Path::new("bench.obj"), Default::default()).unwrap());
         assert!((1.7..1.8).contains(&survey.stature_m));
         let n = mesh.positions.len();

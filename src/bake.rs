@@ -43,16 +43,15 @@ pub fn bake(bvh: &Bvh, fit: &Fit) -> Clip {
             let moves = joint.is_root() || joint.has_position_channels();
             let mut translations = moves.then(|| Vec::with_capacity(frames));
             for f in 0..frames {
-                let frame = bvh.motion.frame(f).unwrap_or(&[]);
-                let values = frame.get(joint.first_channel..joint.first_channel + joint.channels.len()).unwrap_or(&[]);
-                let mut q = (c * local_rotation(&joint.channels, values) * c.inverse()).normalize();
+                let values = joint.values(bvh.motion.frame(f).unwrap_or(&[]));
+                let mut q = c.rotation(local_rotation(&joint.channels, values)).normalize();
                 if rotations.last().is_some_and(|p| p.dot(q) < 0.0) {
                     q = -q;
                 }
                 rotations.push(q);
                 if let Some(t) = translations.as_mut() {
                     let local = local_translation(joint, values, fit.reading);
-                    t.push(if joint.is_root() { fit.root_translation(local) } else { fit.scale[j] * (c * local) });
+                    t.push(if joint.is_root() { fit.root_translation(local) } else { fit.scale[j] * c.vector(local) });
                 }
             }
             Track { rotations, translations }

@@ -1,40 +1,30 @@
 //! The conversion: scan and motion in, a skinned, animated glTF out, checked by the
 //! reference skinner against the pipeline's own deformation.
 //!
-//! `bvh::read` and `body::obj::read`, then `scan::survey_mesh` (orientation, measurement),
-//! `fit::map` and `fit::fit` (coincidence), `skin::compute` (weights), `bake::bake`
-//! (channels), `export::write`, and `check::read` on the written file. The expected
-//! deformation is the paper's formula `P' = sum w_i M_i,new M_i,bind^-1 P` with `M_i,new`
-//! from the BVH's own forward kinematics on the coincided skeleton (not from the baked
-//! channels), so a baking or export error shows as a difference.
+//! Orchestration only: `bvh::read` and `body::obj::read`, then `scan::survey_mesh`
+//! (orientation, measurement), `fit::map` and `fit::fit` (coincidence), `skin::compute`
+//! (weights), `bake::bake` (channels), `export::mesh::prepare` and `export::write`, and
+//! `expect::compare` on the written file. Each stage is called once, in order, with the
+//! previous stages' plain structs.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat4, Vec2, Vec3};
-use rayon::prelude::*;
+use glam::{Mat4, Vec3};
 use serde::Serialize;
 
+use crate::body::joint::BodyJoint;
+use crate::body::obj;
 use crate::body::orient::Given;
-use crate::body::{obj, BodyMesh};
-use crate::bvh::pose::{local_translation, world_transforms, Transform};
 use crate::bvh::Bvh;
-use crate::check::{self, FileReport, TOLERANCE_M};
-use crate::error::{Error, Result};
-use crate::export::{self, Asset, Format, JointNode};
+use crate::error::{Error, Mismatch, Result};
+use crate::expect::{self, CheckReport};
+use crate::export::{self, Asset, Format, JointNode, Texture};
 use crate::fit::{self, BoneReport, Fit, Role};
 use crate::scan::{survey_mesh, Survey};
 use crate::skin;
 
-/// Which frames the check compares.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum CheckFrames {
-    /// Nine frames spread over the motion, first and last included.
-    #[default]
-    Spread,
-    /// Every frame.
-    All,
-}
+pub use crate::expect::CheckFrames;
 
 /// What to convert and how.
 #[derive(Debug, Clone, Default)]
@@ -51,21 +41,8 @@ pub struct Options {
     pub map: BTreeMap<Role, String>,
     /// Frames the check compares.
     pub check_frames: CheckFrames,
-}
-
-/// The check's figures.
-#[derive(Debug, Clone, Serialize)]
-pub struct CheckReport {
-    /// The file's own checks.
-    pub file: FileReport,
-    /// Frames compared.
-    pub frames: usize,
-    /// Largest distance between the file's deformation and the pipeline's, millimetres.
-    pub max_difference_mm: f32,
-    /// The tolerance, millimetres.
-    pub tolerance_mm: f32,
-    /// True when every figure is within tolerance.
-    pub passed: bool,
+    /// How the body's vertices are weighted.
+    pub weights: skin::Method,
 }
 
 /// The report of a conversion (`--report`).
@@ -78,7 +55,7 @@ pub struct Report {
     /// The scan's survey: units, axes, pose, measurements, joints.
     pub survey: Survey,
     /// BVH joint per role.
-    pub mapping: BTreeMap<String, String>,
+    pub mapping: BTreeMap<BodyJoint, String>,
     /// The coincidence table.
     pub bones: Vec<BoneReport>,
     /// Vertices per weight region.
@@ -126,7 +103,7 @@ impl Stages<'_> {
 }
 
 /// How many stages [`convert_with_progress`] reports.
-pub const STAGES: u64 = 10;
+pub const STAGES: u64 = 9;
 
 /// [`convert`], calling `on_stage` with each stage's name as it starts (for a progress
 /// display; there are [`STAGES`] of them).
@@ -136,89 +113,50 @@ pub const STAGES: u64 = 10;
 pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) -> Result<Conversion> {
     let mut stages = Stages { on_stage, timings: Vec::new() };
     let bvh = stages.run("read BVH", || crate::bvh::read(&options.bvh))?;
-    let mesh = stages.run("read OBJ", || obj::read(&options.scan))?;
+    let mesh = stages.run("read scan", || obj::read(&options.scan))?;
     if same_file(&options.out, &options.scan) || same_file(&options.out, &options.bvh) {
-        return Err(Error::Usage(format!("{}: the output would overwrite an input", options.out.display())));
+        return Err(Error::Usage {
+            path: Some(options.out.clone()),
+            problem: Mismatch::new("an output apart from the inputs", "the output would overwrite an input"),
+        });
     }
-    let survey = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
-    let bvh_error = |problem: String| Error::Body { path: options.bvh.clone(), problem };
-    let body: BTreeMap<&str, Vec3> = survey.joint_list.iter().map(|(n, p)| (*n, *p)).collect();
+    let (body, survey) = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
+    let fit_error = |problem: Mismatch| Error::Fit { path: options.bvh.clone(), problem };
     let fit = stages.run("coincide", || {
-        let mapping = fit::map::map(&bvh, &options.map).map_err(bvh_error)?;
-        fit::fit(&bvh, mapping, &body).map_err(bvh_error)
+        let mapping = fit::map::map(&bvh, &options.map).map_err(fit_error)?;
+        fit::fit(&bvh, mapping, &body.skeleton).map_err(fit_error)
     })?;
-    let scene: Vec<Vec3> = mesh.positions.iter().map(|p| survey.frame.scene_from_file(*p)).collect();
-    let weights = stages.run("weight", || skin::compute(&bvh, &fit, &scene, &survey.parts, survey.stature_m));
+    let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
+    let weights = stages.run("weight", || {
+        skin::compute(options.weights, &bvh, &fit, &scene, &body.parts, body.stature_m)
+    });
     let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
-
-    let (vertices, triangles) = stages.run("split vertices", || split_vertices(&mesh));
-    let positions: Vec<Vec3> = vertices.iter().map(|v| scene[v.position as usize]).collect();
-    let normals = stages.run("normals", || normals(&mesh, &survey, &vertices, &positions, &triangles));
-    let uvs: Vec<Vec2> = if mesh.texcoords.is_empty() {
-        Vec::new()
-    } else {
-        vertices.iter().map(|v| mesh.texcoords.get(v.uv as usize).copied().unwrap_or(Vec2::ZERO)).collect()
-    };
-    let texture = mesh.texture.as_ref().and_then(|t| match std::fs::read(t) {
-        Ok(bytes) => {
-            let mime =
-                if t.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) { "image/png" } else { "image/jpeg" };
-            Some((bytes, mime.to_owned()))
-        }
-        Err(e) => {
-            warnings.push(format!(
-                "{}: texture {} could not be read ({e}); written without it",
-                options.scan.display(),
-                t.display()
-            ));
-            None
-        }
+    let texture = mesh.texture.as_ref().and_then(|t| read_texture(t, &options.scan, &mut warnings));
+    let body_mesh = stages.run("prepare mesh", || {
+        let name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
+        export::mesh::prepare(name, &mesh, &body.frame, &scene, &weights.influences, texture)
     });
-    let joints: Vec<JointNode> = bvh
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(j, joint)| JointNode {
-            name: joint.name.clone(),
-            parent: joint.parent.map(|p| p.index()),
-            translation: if joint.is_root() { fit.bind_world[j].translation } else { fit.offset[j] },
-            rotation: fit.bind_rotation[j],
-            joint_from_model: {
-                let t = &fit.bind_world[j];
-                let inverse = t.rotation.inverse();
-                Mat4::from_rotation_translation(inverse, -(inverse * t.translation))
-            },
-        })
-        .collect();
     let asset = Asset {
-        skin_joints: vertices.iter().map(|v| weights.joints[v.position as usize]).collect(),
-        skin_weights: vertices.iter().map(|v| weights.weights[v.position as usize]).collect(),
-        positions,
-        normals,
-        uvs,
-        triangles,
-        joints,
+        meshes: vec![body_mesh],
+        joints: joint_nodes(&bvh, &fit),
         clip,
         clip_name: options.bvh.file_stem().map_or("motion".into(), |s| s.to_string_lossy().into_owned()),
-        texture,
-        mesh_name: options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned()),
     };
     // Only the asset is needed from here on; free the rest before writing and checking.
-    let weight_regions = weights.regions;
-    drop((mesh, scene, vertices, weights.joints, weights.weights));
+    drop((mesh, scene, weights.influences));
     stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
-    // The check needs the positions, joints and weights; the rest can go before it reads
-    // the file back.
-    let mut asset = asset;
-    asset.normals = Vec::new();
-    asset.uvs = Vec::new();
-    asset.triangles = Vec::new();
-    asset.texture = None;
-    let check = stages.run("check", || check_against(&options.out, &bvh, &fit, &asset, options.check_frames))?;
-    let mapping =
-        fit.mapping.roles.iter().map(|(r, j)| (r.body_joint().to_owned(), bvh.joint(*j).name.clone())).collect();
+    // The check needs the positions and influences; the rest can go before it reads the file.
+    let Asset { mut meshes, clip, .. } = asset;
+    for m in &mut meshes {
+        (m.normals, m.uvs, m.triangles, m.texture) = (Vec::new(), Vec::new(), Vec::new(), None);
+    }
+    let floor_y = body.skeleton.lowest_y();
+    let check = stages.run("check", || {
+        expect::compare(&options.out, &bvh, &fit, floor_y, &meshes, &clip.times_secs, options.check_frames)
+    })?;
+    let mapping = fit.mapping.roles.iter().map(|(r, j)| (r.body_joint(), bvh.joint(*j).name.clone())).collect();
     Ok(Conversion {
         out: options.out.clone(),
         timings_ms: stages.timings,
@@ -229,10 +167,48 @@ pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) 
             survey,
             mapping,
             bones: fit.bones.clone(),
-            weight_regions,
+            weight_regions: weights.regions,
             check,
         },
     })
+}
+
+/// One joint node per BVH joint: the root at its bind position, every other joint at its
+/// scaled offset, each turned by its bind rotation, with its inverse bind matrix.
+fn joint_nodes(bvh: &Bvh, fit: &Fit) -> Vec<JointNode> {
+    bvh.joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let bind = &fit.bind_world[j];
+            let inverse = bind.rotation.inverse();
+            JointNode {
+                name: joint.name.clone(),
+                parent: joint.parent.map(|p| p.index()),
+                translation: if joint.is_root() { bind.translation } else { fit.offset[j] },
+                rotation: fit.bind_rotation[j],
+                joint_from_model: Mat4::from_rotation_translation(inverse, -(inverse * bind.translation)),
+            }
+        })
+        .collect()
+}
+
+/// The scan's texture, or a warning and none.
+fn read_texture(path: &Path, scan: &Path, warnings: &mut Vec<String>) -> Option<Texture> {
+    match std::fs::read(path) {
+        Ok(bytes) => {
+            let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+            Some(Texture { bytes, mime_type: if png { "image/png" } else { "image/jpeg" } })
+        }
+        Err(e) => {
+            warnings.push(format!(
+                "{}: texture {} could not be read ({e}); written without it",
+                scan.display(),
+                path.display()
+            ));
+            None
+        }
+    }
 }
 
 impl Conversion {
@@ -262,174 +238,3 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-fn matrix(t: &Transform) -> Mat4 {
-    Mat4::from_rotation_translation(t.rotation, t.translation)
-}
-
-/// A glTF vertex: a file position with one UV and one normal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-struct Corner {
-    position: u32,
-    uv: u32,
-    normal: u32,
-}
-
-/// One glTF vertex per distinct (position, UV, normal). Vertex `i < n` is the file's `i`-th
-/// `v` line with the first UV and normal it is used with; seam copies follow after `n`.
-fn split_vertices(mesh: &BodyMesh) -> (Vec<Corner>, Vec<[u32; 3]>) {
-    let none = [u32::MAX; 3];
-    let mut vertices: Vec<Corner> =
-        (0..mesh.positions.len() as u32).map(|p| Corner { position: p, uv: u32::MAX, normal: u32::MAX }).collect();
-    let mut first_set = vec![false; mesh.positions.len()];
-    let mut copies: HashMap<Corner, u32> = HashMap::new();
-    let triangles = mesh
-        .triangles
-        .iter()
-        .enumerate()
-        .map(|(t, tri)| {
-            let uv = mesh.triangle_texcoords.get(t).unwrap_or(&none);
-            let nr = mesh.triangle_normals.get(t).unwrap_or(&none);
-            [0, 1, 2].map(|k| {
-                let corner = Corner { position: tri[k], uv: uv[k], normal: nr[k] };
-                let p = tri[k] as usize;
-                if !first_set[p] {
-                    first_set[p] = true;
-                    vertices[p] = corner;
-                    tri[k]
-                } else if vertices[p] == corner {
-                    tri[k]
-                } else {
-                    *copies.entry(corner).or_insert_with(|| {
-                        vertices.push(corner);
-                        (vertices.len() - 1) as u32
-                    })
-                }
-            })
-        })
-        .collect();
-    (vertices, triangles)
-}
-
-/// The file's normals where it has them (rotated into the scene), else area-weighted normals
-/// of the welded surface.
-fn normals(
-    mesh: &BodyMesh,
-    survey: &Survey,
-    vertices: &[Corner],
-    positions: &[Vec3],
-    triangles: &[[u32; 3]],
-) -> Vec<Vec3> {
-    if !mesh.normals.is_empty() {
-        let r = survey.frame.rotation;
-        return vertices
-            .iter()
-            .map(|v| mesh.normals.get(v.normal as usize).map_or(Vec3::Y, |n| (r * *n).normalize_or(Vec3::Y)))
-            .collect();
-    }
-    // Accumulated per file position, so UV seams do not crease; a file that repeats a
-    // position on purpose (flat shading) keeps its facets.
-    let mut by_position = vec![Vec3::ZERO; mesh.positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let n = (b - a).cross(c - a);
-        for &i in t {
-            if let Some(acc) = vertices.get(i as usize).and_then(|v| by_position.get_mut(v.position as usize)) {
-                *acc += n;
-            }
-        }
-    }
-    vertices.iter().map(|v| by_position.get(v.position as usize).map_or(Vec3::Y, |n| n.normalize_or(Vec3::Y))).collect()
-}
-
-/// The pipeline's own pose of the coincided skeleton at a BVH frame: the BVH's world
-/// rotations in scene axes and its bones at the fitted lengths.
-pub fn pose_frame(bvh: &Bvh, fit: &Fit, frame: usize) -> Vec<Mat4> {
-    let mut world = Vec::new();
-    world_transforms(bvh, bvh.motion.frame(frame), fit.reading, &mut world);
-    let c = fit.scene_from_bvh;
-    let values = bvh.motion.frame(frame).unwrap_or(&[]);
-    let mut out: Vec<Transform> = Vec::with_capacity(bvh.joints.len());
-    for (j, joint) in bvh.joints.iter().enumerate() {
-        let rotation = c * world[j].rotation * c.inverse();
-        let own = values.get(joint.first_channel..joint.first_channel + joint.channels.len()).unwrap_or(&[]);
-        let translation = match joint.parent {
-            None => fit.root_translation(local_translation(joint, own, fit.reading)),
-            Some(p) => {
-                let local = if joint.has_position_channels() {
-                    fit.scale[j] * (c * local_translation(joint, own, fit.reading))
-                } else {
-                    fit.offset[j]
-                };
-                out[p.index()].apply(local)
-            }
-        };
-        out.push(Transform { translation, rotation });
-    }
-    out.iter().map(matrix).collect()
-}
-
-fn check_against(path: &Path, bvh: &Bvh, fit: &Fit, asset: &Asset, which: CheckFrames) -> Result<CheckReport> {
-    let model = check::read(path)?;
-    let file = model.report();
-    let n = bvh.motion.frame_count();
-    let frames: Vec<usize> = match which {
-        CheckFrames::All => (0..n).collect(),
-        CheckFrames::Spread => {
-            let mut f: Vec<usize> = (0..9).map(|k| k * n.saturating_sub(1) / 8).collect();
-            f.dedup();
-            f
-        }
-    };
-    let bind_inverse: Vec<Mat4> = fit.bind_world.iter().map(|t| matrix(t).inverse()).collect();
-    let mut worst = 0.0f32;
-    for &f in &frames {
-        let pose = pose_frame(bvh, fit, f);
-        let skinning: Vec<Mat4> = pose.iter().zip(&bind_inverse).map(|(m, b)| *m * *b).collect();
-        let time = asset.clip.times_secs.get(f).copied().unwrap_or(0.0);
-        let theirs = model.skin(Some(time));
-        let frame_worst = asset
-            .positions
-            .par_iter()
-            .zip(asset.skin_joints.par_iter().zip(&asset.skin_weights))
-            .zip(&theirs)
-            .map(|((p, (j, w)), got)| {
-                let mut expected = Vec3::ZERO;
-                for k in 0..4 {
-                    if w[k] != 0.0 {
-                        expected += w[k] * skinning[j[k] as usize].transform_point3(*p);
-                    }
-                }
-                expected.distance(*got)
-            })
-            .reduce(|| 0.0, f32::max);
-        worst = worst.max(frame_worst);
-    }
-    let passed = file.passes() && worst <= TOLERANCE_M;
-    Ok(CheckReport {
-        file,
-        frames: frames.len(),
-        max_difference_mm: worst * 1e3,
-        tolerance_mm: TOLERANCE_M * 1e3,
-        passed,
-    })
-}
-
-/// Reads a `--map` file: TOML with one key per role, named as `measure` names the joints,
-/// and the BVH joint that plays it: `leftUpperArm = "LeftArm"`.
-///
-/// # Errors
-/// [`Error::Io`] when the file cannot be read, [`Error::Usage`] for bad TOML or an unknown
-/// role.
-pub fn read_map(path: &Path) -> Result<BTreeMap<Role, String>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;
-    let table: BTreeMap<String, String> = toml::from_str(&text)
-        .map_err(|e| Error::Usage(format!("{}: expected role = \"joint\" lines, found {e}", path.display())))?;
-    table
-        .into_iter()
-        .map(|(role, joint)| {
-            fit::map::ALL_ROLES.iter().find(|r| r.body_joint() == role).map(|r| (*r, joint)).ok_or_else(|| {
-                Error::Usage(format!("{}: expected a role such as leftUpperArm, found {role:?}", path.display()))
-            })
-        })
-        .collect()
-}

@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::bvh::analyze::{self, ReadingChoice, UpEvidence};
 use crate::bvh::pose::{end_site_positions, world_transforms};
 use crate::bvh::{Bvh, PositionReading};
-use crate::error::{Error, Result};
+use crate::error::Mismatch;
 
 /// Which frames to pose.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -123,8 +123,12 @@ pub struct Summary {
 /// reading of position channels.
 ///
 /// # Errors
-/// [`Error::Usage`] when a selected frame is past the end of the motion.
-pub fn summarize(bvh: &Bvh, frames: &FrameSelection, reading: Option<PositionReading>) -> Result<Summary> {
+/// A [`Mismatch`] when a selected frame is past the end of the motion.
+pub fn summarize(
+    bvh: &Bvh,
+    frames: &FrameSelection,
+    reading: Option<PositionReading>,
+) -> Result<Summary, Mismatch> {
     let (up, up_evidence) = analyze::up_axis(bvh);
     let mut position_reading = analyze::position_reading(bvh);
     if let Some(r) = reading {
@@ -137,10 +141,10 @@ pub fn summarize(bvh: &Bvh, frames: &FrameSelection, reading: Option<PositionRea
         FrameSelection::List(list) => list.clone(),
     };
     if let Some(&bad) = selected.iter().find(|&&f| f >= frame_count) {
-        return Err(Error::Usage(format!(
-            "frame {bad} is out of range: the motion has {frame_count} frames (0 to {})",
-            frame_count.saturating_sub(1)
-        )));
+        return Err(Mismatch::new(
+            format!("frames 0 to {} (the motion has {frame_count})", frame_count.saturating_sub(1)),
+            format!("frame {bad}"),
+        ));
     }
     let name = |id: crate::bvh::JointId| bvh.joint(id).name.clone();
     let mut world = Vec::with_capacity(bvh.joints.len());

@@ -2,8 +2,14 @@
 //! file.
 //!
 //! ```text
-//! dance.bvh --bvh::read--> Bvh (joint tree, offsets, channels, frames, frame time)
-//!            --bvh::pose--> world transforms per frame (file units and axes)
+//! dance.bvh --bvh::read--> Bvh --------------------------------------+
+//! scan.obj  --body::obj::read--> BodyMesh --scan::survey_mesh--> Body, Survey
+//! Bvh + Body.skeleton --fit::map, fit::fit--> Fit (bind pose)
+//! BodyMesh + Fit --skin::compute--> SkinWeights
+//! Bvh + Fit --bake::bake--> Clip
+//! BodyMesh + SkinWeights --export::mesh::prepare--> SkinnedMesh
+//! SkinnedMeshes + Fit + Clip --export::write--> out.glb
+//! out.glb --check::read--> Model; Bvh + Fit --expect::compare--> CheckReport
 //! ```
 //!
 //! # Conventions
@@ -26,9 +32,11 @@ pub mod bvh;
 pub mod check;
 /// The conversion: every stage, then the check.
 pub mod convert;
-/// Errors, locations and the crate's `Result`.
+/// Errors by category, locations and the crate's `Result`.
 pub mod error;
-/// The glTF writer.
+/// The deformation the pipeline means, compared with the written file.
+pub mod expect;
+/// The glTF writer and the mesh preparation for it.
 pub mod export;
 /// Skeleton coincidence: the BVH's bones scaled and turned onto the body's.
 pub mod fit;
@@ -36,7 +44,7 @@ pub mod fit;
 pub mod inspect;
 /// `measure`: a scan found, oriented and measured.
 pub mod scan;
-/// Skin weights: regions bounded by joints, equal shares.
+/// Skin weights: influences per vertex, the methods that compute them, their transfer.
 pub mod skin;
 /// Units and axes: the one module that converts them.
 pub mod space;

@@ -146,17 +146,18 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
                 ReadingArg::Displacement => Some(PositionReading::Displacement),
                 ReadingArg::Absolute => Some(PositionReading::Absolute),
             };
-            let summary = inspect::summarize(&bvh, &frames.unwrap_or_default(), reading)?;
+            let summary = inspect::summarize(&bvh, &frames.unwrap_or_default(), reading)
+                .map_err(|problem| bvh2gltf::Error::Usage { path: Some(file.clone()), problem })?;
             print_either(json, &summary, || summary.to_text())?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Measure { scan, json, orientation, skeleton }) => {
-            let survey = bvh2gltf::scan::survey(&scan, orientation.given())?;
+            let (body, survey) = bvh2gltf::scan::survey(&scan, orientation.given())?;
             for w in &survey.warnings {
                 eprintln!("bvh2gltf: warning: {}: {w}", scan.display());
             }
             if let Some(out) = skeleton {
-                bvh2gltf::scan::write_skeleton(&survey, &out)?;
+                bvh2gltf::scan::write_skeleton(&body, &out)?;
             }
             print_either(json, &survey, || survey.to_text())?;
             Ok(ExitCode::SUCCESS)
@@ -168,7 +169,10 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             } else {
                 println!("{}: {}", file.display(), report.summary());
             }
-            Ok(if report.passes() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            match report.first_failure() {
+                None => Ok(ExitCode::SUCCESS),
+                Some(problem) => Err(bvh2gltf::Error::Check { path: file, problem }),
+            }
         }
         None => convert(cli),
     }
@@ -185,15 +189,15 @@ fn print_either<T: serde::Serialize>(json: bool, value: &T, text: impl FnOnce() 
 }
 
 fn to_json<T: serde::Serialize>(value: &T) -> bvh2gltf::Result<String> {
-    serde_json::to_string_pretty(value).map_err(|e| bvh2gltf::Error::Usage(format!("could not write JSON: {e}")))
+    serde_json::to_string_pretty(value).map_err(|e| bvh2gltf::Error::usage("a value JSON can hold", e.to_string()))
 }
 
 fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
     let (Some(scan), Some(bvh), Some(out)) = (cli.scan, cli.bvh, cli.out) else {
-        return Err(bvh2gltf::Error::Usage("expected SCAN BVH OUT".into()));
+        return Err(bvh2gltf::Error::usage("SCAN BVH OUT", "fewer arguments"));
     };
     let map = match &cli.map {
-        Some(path) => bvh2gltf::convert::read_map(path)?,
+        Some(path) => bvh2gltf::fit::map::read_map(path)?,
         None => Default::default(),
     };
     let options = bvh2gltf::convert::Options {
@@ -206,6 +210,7 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             FramesArg::Spread => bvh2gltf::convert::CheckFrames::Spread,
             FramesArg::All => bvh2gltf::convert::CheckFrames::All,
         },
+        weights: bvh2gltf::skin::Method::Paper,
     };
     // A bar over the stages, naming the current one, on a terminal only.
     let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
@@ -239,14 +244,16 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         println!("{}", done.summary());
     }
     if check.passed {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!(
-            "bvh2gltf: check failed: the file deforms {:.4} mm from the expected motion (tolerance {:.1} mm)",
-            check.max_difference_mm, check.tolerance_mm
-        );
-        Ok(ExitCode::from(1))
+        return Ok(ExitCode::SUCCESS);
     }
+    let problem = match check.file.first_failure() {
+        Some(problem) => problem,
+        None => bvh2gltf::error::Mismatch::new(
+            format!("the file to deform as the motion within {:.1} mm", check.tolerance_mm),
+            format!("{:.4} mm", check.max_difference_mm),
+        ),
+    };
+    Err(bvh2gltf::Error::Check { path: done.out, problem })
 }
 
 #[cfg(test)]

@@ -5,16 +5,18 @@
 //! joints both in scene space (metres, +Y up, facing +Z, feet on y = 0) and in the file's
 //! own coordinates and units.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use serde::Serialize;
 
 use crate::body::components::find_components;
+use crate::body::joint::{BodyJoint, Skeleton};
 use crate::body::measure::{self, Landmarks, Measurements, Part, Pose};
 use crate::body::orient::{self, Given, Source};
 use crate::body::{obj, BodyMesh};
-use crate::error::{Error, Result};
+use crate::error::{Error, Mismatch, Result};
 use crate::space::{Frame, SignedAxis, Units};
 
 /// How a piece of the scan is used.
@@ -54,9 +56,9 @@ pub struct Survey {
     /// Body measurements.
     pub measurements: Measurements,
     /// Joints in scene space, metres.
-    pub joints: serde_json::Map<String, serde_json::Value>,
+    pub joints: BTreeMap<BodyJoint, Vec3>,
     /// The same joints in the file's coordinates and units.
-    pub joints_file: serde_json::Map<String, serde_json::Value>,
+    pub joints_file: BTreeMap<BodyJoint, Vec3>,
     /// Vertices, triangles and seams of the file.
     pub mesh: MeshSummary,
     /// Every connected piece and how it is used, largest first.
@@ -65,15 +67,20 @@ pub struct Survey {
     pub part_vertices: std::collections::BTreeMap<String, usize>,
     /// Oddities accepted.
     pub warnings: Vec<String>,
-    /// Joint positions in scene space, in `measure::JOINTS` order.
-    #[serde(skip)]
-    pub joint_list: Vec<(&'static str, Vec3)>,
-    /// The map from file to scene.
-    #[serde(skip)]
+}
+
+/// The measured body as the later stages take it: where the file sits in scene space, the
+/// skeleton, and each vertex's part.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// The map from the file's coordinates to scene space.
     pub frame: Frame,
+    /// The joints, scene space.
+    pub skeleton: Skeleton,
     /// Per vertex of the file, its body part (`None` for other pieces).
-    #[serde(skip)]
     pub parts: Vec<Option<Part>>,
+    /// Floor to crown, metres.
+    pub stature_m: f32,
 }
 
 /// Sources of the orientation values.
@@ -107,16 +114,12 @@ pub struct MeshSummary {
     pub texture: Option<PathBuf>,
 }
 
-fn point_map(joints: impl Iterator<Item = (&'static str, Vec3)>) -> serde_json::Map<String, serde_json::Value> {
-    joints.map(|(n, p)| (n.to_owned(), serde_json::json!(p.to_array()))).collect()
-}
-
 /// Reads and measures a scan.
 ///
 /// # Errors
 /// [`Error::Io`], [`Error::Obj`] or [`Error::Mesh`] for a file that cannot be read, and
 /// [`Error::Body`] for a mesh that is not a standing human.
-pub fn survey(path: &Path, given: Given) -> Result<Survey> {
+pub fn survey(path: &Path, given: Given) -> Result<(Body, Survey)> {
     let mesh = obj::read(path)?;
     survey_mesh(&mesh, path, given)
 }
@@ -125,8 +128,8 @@ pub fn survey(path: &Path, given: Given) -> Result<Survey> {
 ///
 /// # Errors
 /// As [`survey`].
-pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey> {
-    let body_error = |problem: String| Error::Body { path: path.into(), problem };
+pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, Survey)> {
+    let body_error = |problem: Mismatch| Error::Body { path: path.into(), problem };
     let comps = find_components(mesh);
     let body_points: Vec<Vec3> =
         mesh.positions.iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect();
@@ -184,7 +187,7 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
         warnings
             .push(format!("{} pieces besides the body were attached to the nearest body part", comps.pieces.len() - 1));
     }
-    Ok(Survey {
+    let survey = Survey {
         file: path.into(),
         units: orientation.units,
         up: orientation.up,
@@ -198,8 +201,8 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
         stature_m: measured.measurements.stature_m,
         landmarks: measured.landmarks,
         measurements: measured.measurements.clone(),
-        joints: point_map(measured.joints.iter().copied()),
-        joints_file: point_map(measured.joints.iter().map(|(n, p)| (*n, frame.file_from_scene(*p)))),
+        joints: measured.skeleton.iter().collect(),
+        joints_file: measured.skeleton.iter().map(|(j, p)| (j, frame.file_from_scene(p))).collect(),
         mesh: MeshSummary {
             vertices: mesh.positions.len(),
             triangles: mesh.triangles.len(),
@@ -212,10 +215,9 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<Survey>
         components,
         part_vertices,
         warnings,
-        joint_list: measured.joints.clone(),
-        frame,
-        parts: measured.parts,
-    })
+    };
+    let body = Body { frame, skeleton: measured.skeleton, parts: measured.parts, stature_m: survey.stature_m };
+    Ok((body, survey))
 }
 
 impl Survey {
@@ -244,8 +246,9 @@ impl Survey {
         let _ = writeln!(out, "arm length     {:.3} m", m.arm_length_m);
         let _ = writeln!(out, "leg length     {:.3} m", m.leg_length_m);
         let _ = writeln!(out, "\n{:<16} {:>26}   {:>30}", "joint", "scene (m)", "file");
-        for (name, p) in &self.joint_list {
-            let f = self.frame.file_from_scene(*p);
+        for (joint, p) in &self.joints {
+            let f = self.joints_file.get(joint).copied().unwrap_or_default();
+            let name = joint.name();
             let _ = writeln!(
                 out,
                 "{name:<16} {:>8.4} {:>8.4} {:>8.4}   {:>9.4} {:>9.4} {:>9.4}",
@@ -262,15 +265,15 @@ impl Survey {
 ///
 /// # Errors
 /// [`Error::Io`] when the file cannot be written.
-pub fn write_skeleton(survey: &Survey, out: &Path) -> Result<()> {
+pub fn write_skeleton(body: &Body, out: &Path) -> Result<()> {
     use std::fmt::Write;
-    let r = 0.01 * survey.stature_m;
+    let r = 0.01 * body.stature_m;
     let mut text = String::from("# bvh2gltf skeleton, in the scan file's coordinates and units\n");
     let dirs = [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
-    for (i, (name, p)) in survey.joint_list.iter().enumerate() {
-        let _ = writeln!(text, "o {name}");
+    for (i, (joint, p)) in body.skeleton.iter().enumerate() {
+        let _ = writeln!(text, "o {joint}");
         for d in dirs {
-            let v = survey.frame.file_from_scene(*p + d * r);
+            let v = body.frame.file_from_scene(p + d * r);
             let _ = writeln!(text, "v {} {} {}", v.x, v.y, v.z);
         }
         let b = i * 6 + 1;
@@ -278,16 +281,15 @@ pub fn write_skeleton(survey: &Survey, out: &Path) -> Result<()> {
             let _ = writeln!(text, "f {} {} {}", b + x, b + y, b + z);
         }
     }
-    let centre = survey.joint_list.len() * 6;
+    let centre = BodyJoint::ALL.len() * 6;
     let _ = writeln!(text, "o bones");
-    for (name, p) in &survey.joint_list {
-        let v = survey.frame.file_from_scene(*p);
-        let _ = writeln!(text, "v {} {} {}  # {name}", v.x, v.y, v.z);
+    for (joint, p) in body.skeleton.iter() {
+        let v = body.frame.file_from_scene(p);
+        let _ = writeln!(text, "v {} {} {}  # {joint}", v.x, v.y, v.z);
     }
-    let index = |n: &str| survey.joint_list.iter().position(|(j, _)| *j == n);
-    for (child, parent) in measure::JOINTS {
-        if let (Some(c), Some(p)) = (index(child), parent.and_then(index)) {
-            let _ = writeln!(text, "l {} {}", centre + p + 1, centre + c + 1);
+    for child in BodyJoint::ALL {
+        if let Some(parent) = child.parent() {
+            let _ = writeln!(text, "l {} {}", centre + parent.index() + 1, centre + child.index() + 1);
         }
     }
     crate::atomic_write(out, text.as_bytes())

@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Quat, Vec3};
 use serde::Serialize;
 
 /// A coordinate axis.
@@ -242,9 +242,42 @@ impl Frame {
         self.scale * (self.rotation * p) + self.translation
     }
 
+    /// A file direction (a normal, say) in scene axes: rotated, not scaled or moved.
+    pub fn scene_direction(&self, d: Vec3) -> Vec3 {
+        self.rotation * d
+    }
+
     /// A scene point in the file's coordinates and units.
     pub fn file_from_scene(&self, p: Vec3) -> Vec3 {
         self.rotation.transpose() * ((p - self.translation) / self.scale)
+    }
+}
+
+/// A change of axes between two right-handed frames (a proper rotation, no scaling):
+/// `target_from_source`. Vectors change as `C * v`; a rotation written in the source's axes
+/// becomes `C * q * C^-1` in the target's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisChange {
+    /// `target_from_source`. Invariant: unit length.
+    pub rotation: Quat,
+}
+
+impl AxisChange {
+    /// The change that takes the source's `up` to +Y and its `left` to +X, so that the
+    /// source's front (`left x up`) becomes +Z. `up` and `left` must be unit and orthogonal.
+    pub fn from_up_left(up: Vec3, left: Vec3) -> AxisChange {
+        let front = left.cross(up);
+        AxisChange { rotation: Quat::from_mat3(&Mat3::from_cols(left, up, front).transpose()) }
+    }
+
+    /// A source vector (or point about the shared origin) in the target's axes.
+    pub fn vector(&self, v: Vec3) -> Vec3 {
+        self.rotation * v
+    }
+
+    /// A rotation written in the source's axes, written in the target's.
+    pub fn rotation(&self, q: Quat) -> Quat {
+        self.rotation * q * self.rotation.inverse()
     }
 }
 
@@ -290,5 +323,17 @@ mod tests {
         assert!(ahead.abs_diff_eq(Vec3::new(0.0, 0.0, 0.05), 1e-6), "{ahead}");
         let back = frame.file_from_scene(scene);
         assert!(back.abs_diff_eq(Vec3::new(10.0, 5.0, 90.0), 1e-4));
+    }
+
+    #[test]
+    fn axis_change_takes_z_up_to_y_up() {
+        let change = AxisChange::from_up_left(Vec3::Z, Vec3::X);
+        assert!(change.vector(Vec3::Z).abs_diff_eq(Vec3::Y, 1e-6));
+        assert!(change.vector(Vec3::X).abs_diff_eq(Vec3::X, 1e-6));
+        // Front is left x up: -Y in the source.
+        assert!(change.vector(-Vec3::Y).abs_diff_eq(Vec3::Z, 1e-6));
+        // A turn about the source's up is a turn about the target's.
+        let q = change.rotation(Quat::from_rotation_z(0.3));
+        assert!(q.abs_diff_eq(Quat::from_rotation_y(0.3), 1e-6));
     }
 }

@@ -48,7 +48,7 @@ fn frame_out_of_range_is_exit_2_with_the_range() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(
         err.lines().next().unwrap(),
-        "bvh2gltf: error: frame 240 is out of range: the motion has 240 frames (0 to 239)"
+        "bvh2gltf: error: samples/dance.bvh: expected frames 0 to 239 (the motion has 240), found frame 240"
     );
 }
 

@@ -33,7 +33,8 @@ struct Row {
 fn worst_against(model: &bvh2gltf::check::Model, times: &[f32], positions: &serde_json::Value) -> f64 {
     let mut worst = 0.0f64;
     for (k, &t) in times.iter().enumerate() {
-        let ours = model.skin(Some(t));
+        // The body: the first skinned mesh.
+        let ours = &model.skin(Some(t))[0];
         let (lo, hi) =
             ours.iter().fold((glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY), |(a, b), p| (a.min(*p), b.max(*p)));
         let diagonal = f64::from((hi - lo).length());
@@ -286,11 +287,10 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
     }
     for (scan, motion) in cases {
         let bvh = bvh2gltf::bvh::read(&motion).unwrap();
-        let survey = bvh2gltf::scan::survey(&scan, Default::default()).unwrap();
-        let body: std::collections::BTreeMap<&str, glam::Vec3> =
-            survey.joint_list.iter().map(|(n, p)| (*n, *p)).collect();
+        let (body, _) = bvh2gltf::scan::survey(&scan, Default::default()).unwrap();
         let mapping = bvh2gltf::fit::map::map(&bvh, &Default::default()).unwrap();
-        let fit = bvh2gltf::fit::fit(&bvh, mapping, &body).unwrap();
+        let fit = bvh2gltf::fit::fit(&bvh, mapping, &body.skeleton).unwrap();
+        let floor_y = body.skeleton.lowest_y();
         let mut slide = [0.0f32; 2];
         for foot in [bvh2gltf::fit::Role::LeftFoot, bvh2gltf::fit::Role::RightFoot] {
             let j = fit.mapping.get(foot).unwrap().index();
@@ -298,9 +298,9 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
             let mut ours = Vec::new();
             let mut theirs = Vec::new();
             for f in 0..bvh.motion.frame_count() {
-                ours.push(bvh2gltf::convert::pose_frame(&bvh, &fit, f)[j].w_axis.truncate());
+                ours.push(bvh2gltf::expect::pose_frame(&bvh, &fit, floor_y, f)[j].w_axis.truncate());
                 bvh2gltf::bvh::pose::world_transforms(&bvh, bvh.motion.frame(f), fit.reading, &mut world);
-                theirs.push(fit.root_scale * (fit.scene_from_bvh * world[j].translation));
+                theirs.push(fit.root_scale * fit.scene_from_bvh.vector(world[j].translation));
             }
             // Planted: the BVH's foot, scaled to the body, moves slower than 0.3 m/s.
             let dt = bvh.motion.frame_time_secs as f32;
@@ -373,8 +373,11 @@ fn map_file_names_what_the_names_do_not() {
         map.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr)
-        .contains("the map names joint \"LeftFingerBase\", which the BVH does not have"));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr).lines().next().unwrap(),
+        "bvh2gltf: error: tests/data/not_a_humanoid.bvh: expected a BVH joint named \"LeftFingerBase\" for \
+         leftHand, as the map says, found none"
+    );
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "leftElbowPit = \"X\"\n").unwrap();
     let o =

@@ -71,7 +71,7 @@ fn corpus_bodies_are_detected() {
         ("smplx_neutral.obj", "m", "T", 3),
     ];
     for (name, units, pose, pieces) in facts {
-        let s = bvh2gltf::scan::survey(&dir.join("bodies").join(name), Default::default())
+        let (_, s) = bvh2gltf::scan::survey(&dir.join("bodies").join(name), Default::default())
             .unwrap_or_else(|e| panic!("{e}"));
         let got = (s.units.name(), s.up.to_string(), s.front.to_string(), format!("{:?}", s.pose), s.components.len());
         let pose_name = if pose == "T" { "T" } else { "A" };

@@ -40,14 +40,15 @@ fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// Compares and prints; returns (mean %, max %).
 fn table(name: &str, body: &Path, truth: &[(String, [f64; 3])]) -> (f64, f64) {
-    let s = survey(body, Default::default()).unwrap_or_else(|e| panic!("{e}"));
+    let (_, s) = survey(body, Default::default()).unwrap_or_else(|e| panic!("{e}"));
     let scale = f64::from(s.units.metres());
     let stature = f64::from(s.stature_m);
     println!("{name}: stature {stature:.3} m, pose {:?}", s.pose);
     println!("  {:<16} {:>9}", "joint", "% stature");
     let mut errors = Vec::new();
     for (joint, want) in truth {
-        let got = vec3(&s.joints_file[joint.as_str()]);
+        let at = bvh2gltf::body::joint::BodyJoint::from_name(joint).unwrap_or_else(|| panic!("no joint {joint}"));
+        let got = s.joints_file[&at].to_array().map(f64::from);
         let e = 100.0 * distance(got, *want) * scale / stature;
         println!("  {joint:<16} {e:>9.2}");
         errors.push(e);

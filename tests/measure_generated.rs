@@ -108,15 +108,15 @@ fn generated_bodies_measure_within_one_percent() {
         let text = to_obj(&body, &file);
         let path = Path::new("generated.obj");
         let mesh = obj::parse(text.as_bytes(), path).unwrap();
-        let s = survey_mesh(&mesh, path, Default::default()).unwrap_or_else(|e| panic!("case {n}: {e}"));
+        let (b, s) = survey_mesh(&mesh, path, Default::default()).unwrap_or_else(|e| panic!("case {n}: {e}"));
         assert_eq!((s.units, s.up, s.front, s.pose), (c.units, up, front, c.pose), "case {n}");
         let (worst_name, worst) = body
             .joints
             .iter()
-            .map(|(name, truth)| {
-                let got = s.frame.file_from_scene(s.joint_list.iter().find(|(j, _)| j == name).unwrap().1);
-                let want = file.file_from_scene(*truth);
-                (*name, 100.0 * got.distance(want) * c.units.metres() / c.stature_m)
+            .map(|(joint, truth)| {
+                let got = b.frame.file_from_scene(b.skeleton.get(joint));
+                let want = file.file_from_scene(truth);
+                (joint.name(), 100.0 * got.distance(want) * c.units.metres() / c.stature_m)
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();

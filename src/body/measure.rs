@@ -11,7 +11,9 @@ use std::collections::BTreeMap;
 use glam::{Vec2, Vec3};
 use serde::Serialize;
 
+use super::joint::{BodyJoint, Side, Skeleton};
 use super::slice::{self, Contour, Plane, Section};
+use crate::error::Mismatch;
 
 /// The most horizontal slices through the body: about 4 mm apart on an adult.
 const MAX_SLICES: usize = 400;
@@ -77,36 +79,6 @@ pub enum Pose {
     ArmsDown,
 }
 
-/// The joints, with the glTF VRM humanoid names, and each one's parent.
-pub const JOINTS: [(&str, Option<&str>); 26] = [
-    ("hips", None),
-    ("spine", Some("hips")),
-    ("chest", Some("spine")),
-    ("neck", Some("chest")),
-    ("head", Some("neck")),
-    ("headTop", Some("head")),
-    ("leftShoulder", Some("chest")),
-    ("leftUpperArm", Some("leftShoulder")),
-    ("leftLowerArm", Some("leftUpperArm")),
-    ("leftHand", Some("leftLowerArm")),
-    ("leftHandTip", Some("leftHand")),
-    ("rightShoulder", Some("chest")),
-    ("rightUpperArm", Some("rightShoulder")),
-    ("rightLowerArm", Some("rightUpperArm")),
-    ("rightHand", Some("rightLowerArm")),
-    ("rightHandTip", Some("rightHand")),
-    ("leftUpperLeg", Some("hips")),
-    ("leftLowerLeg", Some("leftUpperLeg")),
-    ("leftFoot", Some("leftLowerLeg")),
-    ("leftToes", Some("leftFoot")),
-    ("leftToeTip", Some("leftToes")),
-    ("rightUpperLeg", Some("hips")),
-    ("rightLowerLeg", Some("rightUpperLeg")),
-    ("rightFoot", Some("rightLowerLeg")),
-    ("rightToes", Some("rightFoot")),
-    ("rightToeTip", Some("rightToes")),
-];
-
 /// Heights of the landmarks, metres above the floor.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Landmarks {
@@ -151,18 +123,12 @@ pub struct Measured {
     pub landmarks: Landmarks,
     /// The measurements.
     pub measurements: Measurements,
-    /// Joint positions in scene space, in [`JOINTS`] order.
-    pub joints: Vec<(&'static str, Vec3)>,
+    /// The joints, scene space.
+    #[serde(skip)]
+    pub skeleton: Skeleton,
     /// Per vertex of the mesh, its part (`None` for vertices not in the body).
     #[serde(skip)]
     pub parts: Vec<Option<Part>>,
-}
-
-impl Measured {
-    /// The position of a joint by name.
-    pub fn joint(&self, name: &str) -> Option<Vec3> {
-        self.joints.iter().find(|(n, _)| *n == name).map(|(_, p)| *p)
-    }
 }
 
 /// The slices and what was found in them.
@@ -180,13 +146,16 @@ impl Slices {
     }
 }
 
-/// The contour that spans `x` (the first, i.e. largest, of several), else the one whose
-/// centre is nearest.
-fn spanning(contours: &[Contour], x: f32) -> Option<&Contour> {
-    contours
-        .iter()
-        .find(|c| c.spans(x, 0.0))
-        .or_else(|| contours.iter().min_by(|a, b| (a.centre().x - x).abs().total_cmp(&(b.centre().x - x).abs())))
+/// The index of the contour that spans `x` (the first, i.e. largest, of several), else of
+/// the one whose centre is nearest.
+fn spanning(contours: &[Contour], x: f32) -> Option<usize> {
+    contours.iter().position(|c| c.spans(x, 0.0)).or_else(|| {
+        contours
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1.centre().x - x).abs().total_cmp(&(b.1.centre().x - x).abs()))
+            .map(|(i, _)| i)
+    })
 }
 
 fn to_3d(c: &Contour, y: f32) -> Vec3 {
@@ -194,12 +163,85 @@ fn to_3d(c: &Contour, y: f32) -> Vec3 {
     Vec3::new(m.x, y, m.y)
 }
 
+/// What the slicing found, shared by the steps that place the joints.
+struct Found<'a> {
+    positions: &'a [Vec3],
+    weld: &'a [u32],
+    triangles: &'a [[u32; 3]],
+    height: f32,
+    slices: Slices,
+    legs: Legs,
+    /// Per slice, the index of the torso's contour (the one spanning x = 0) in its section.
+    central_k: Vec<Option<usize>>,
+    crotch_y: f32,
+    armpit_y: f32,
+    neck_y: f32,
+    torso_at_armpit: Contour,
+    parts: Vec<Option<Part>>,
+}
+
+impl Found<'_> {
+    /// Per slice, the torso's contour.
+    fn central(&self) -> Vec<Option<&Contour>> {
+        central(&self.slices, &self.central_k)
+    }
+
+    /// The centre of the torso's contour at height `y`.
+    fn centre_at(&self, y: f32) -> Option<Vec3> {
+        let k = self.slices.index(y);
+        central_k_at(&self.slices, &self.central_k, k).map(|c| to_3d(c, y))
+    }
+}
+
+fn central_k_at<'s>(slices: &'s Slices, central_k: &[Option<usize>], k: usize) -> Option<&'s Contour> {
+    central_k.get(k).copied().flatten().and_then(|i| slices.sections.get(k)?.contours.get(i))
+}
+
+fn central<'s>(slices: &'s Slices, central_k: &[Option<usize>]) -> Vec<Option<&'s Contour>> {
+    (0..slices.sections.len()).map(|k| central_k_at(slices, central_k, k)).collect()
+}
+
+/// `expected` was looked for, and nothing was found.
+fn none_found(expected: &'static str) -> Mismatch {
+    Mismatch::new(expected, "none")
+}
+
 /// Measures a body. `positions` are in scene space; `triangles` are the body's only;
 /// `weld` maps each vertex to its welded representative.
 ///
 /// # Errors
-/// A sentence naming what was looked for and not found.
-pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Result<Measured, String> {
+/// A [`Mismatch`] naming what was looked for and not found.
+pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Result<Measured, Mismatch> {
+    let found = slice_and_segment(positions, weld, triangles)?;
+    let mut skeleton = Skeleton::default();
+    place_legs(&found, &mut skeleton)?;
+    place_trunk(&found, &mut skeleton)?;
+    let arms = place_arms(&found, &mut skeleton)?;
+    let angle = arms.angles_deg.iter().sum::<f32>() / arms.angles_deg.len().max(1) as f32;
+    let pose = if angle < 25.0 {
+        Pose::T
+    } else if angle < 65.0 {
+        Pose::A
+    } else {
+        Pose::ArmsDown
+    };
+    let measurements = measurements(&found, &skeleton, &arms.upper_arm_thickness);
+    Ok(Measured {
+        pose,
+        landmarks: Landmarks { crotch_m: found.crotch_y, armpit_m: found.armpit_y, neck_m: found.neck_y },
+        measurements,
+        skeleton,
+        parts: found.parts,
+    })
+}
+
+/// Slices the body, finds the crotch, the neck and the armpits, and gives each vertex its
+/// part.
+fn slice_and_segment<'a>(
+    positions: &'a [Vec3],
+    weld: &'a [u32],
+    triangles: &'a [[u32; 3]],
+) -> Result<Found<'a>, Mismatch> {
     let mut in_body = vec![false; positions.len()];
     for t in triangles {
         for &v in t {
@@ -209,7 +251,7 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     let height =
         positions.iter().zip(&in_body).filter(|(_, b)| **b).map(|(p, _)| p.y).fold(f32::NEG_INFINITY, f32::max);
     if height.is_nan() || height <= 0.0 {
-        return Err("expected a body with height, found none".into());
+        return Err(none_found("a body with height"));
     }
     // No finer than half the mesh's typical edge: finer slices only repeat each other.
     let edge = triangles
@@ -226,16 +268,17 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     let legs = track_legs(&slices, height)?;
     let crotch_k = legs.crotch;
     let crotch_y = slices.y(crotch_k) - dy / 2.0;
-    let central: Vec<Option<&Contour>> = slices.sections.iter().map(|s| spanning(&s.contours, 0.0)).collect();
+    let central_k: Vec<Option<usize>> = slices.sections.iter().map(|s| spanning(&s.contours, 0.0)).collect();
+    let central = central(&slices, &central_k);
     let neck_k = (slices.index(0.75 * height)..=slices.index(0.95 * height))
         .filter_map(|k| central[k].map(|c| (k, c.girth)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(k, _)| k)
-        .ok_or("expected a neck between 75% and 95% of the height, found no section there")?;
+        .ok_or(none_found("a neck section between 75% and 95% of the height"))?;
     let neck_y = slices.y(neck_k);
     let armpit_k = find_armpits(&slices, &central, crotch_k, neck_k, height)?;
     let armpit_y = slices.y(armpit_k) + dy / 2.0;
-    let torso_at_armpit = central[armpit_k].ok_or("expected a torso at the armpits, found none")?.clone();
+    let torso_at_armpit = central[armpit_k].ok_or(none_found("a torso at the armpits"))?.clone();
 
     let tol = 0.004 * height;
     let parts: Vec<Option<Part>> = positions
@@ -245,60 +288,102 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
             inside.then(|| classify(*p, &slices, &central, &legs, crotch_y, armpit_y, neck_y, &torso_at_armpit, tol))
         })
         .collect();
+    drop(central);
+    Ok(Found {
+        positions,
+        weld,
+        triangles,
+        height,
+        slices,
+        legs,
+        central_k,
+        crotch_y,
+        armpit_y,
+        neck_y,
+        torso_at_armpit,
+        parts,
+    })
+}
 
-    let mut joints: BTreeMap<&'static str, Vec3> = BTreeMap::new();
-    // Trunk.
-    let centre_at = |y: f32| central[slices.index(y)].map(|c| to_3d(c, y));
+/// Hip, knee, ankle, ball and toe tip of each leg, from horizontal leg sections.
+fn place_legs(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+    let (slices, height, crotch_y) = (&found.slices, found.height, found.crotch_y);
     let hip_y = fraction::HIP * crotch_y;
     let leg_at = |side: usize, y: f32| -> Option<Vec3> {
         let k = slices.index(y);
-        let c = legs.contours.get(k).and_then(|pair| pair[side].clone()).or_else(|| {
+        let c = found.legs.contours.get(k).and_then(|pair| pair[side].clone()).or_else(|| {
             // Below the shin the feet are found by side.
             let sign = if side == 0 { 1.0 } else { -1.0 };
             slices.sections[k].contours.iter().find(|c| c.centre().x * sign > 0.0).cloned()
         })?;
         Some(to_3d(&c, y))
     };
-    for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
+    for (side, body_side) in Side::BOTH.into_iter().enumerate() {
+        let leg = BodyJoint::leg(body_side);
         let below_crotch = crotch_y - 0.02 * height;
-        let thigh = leg_at(side, below_crotch).ok_or("expected a thigh below the crotch, found none")?;
-        joints.insert(leg_name(prefix, "UpperLeg"), Vec3::new(thigh.x, hip_y, thigh.z));
-        let knee = leg_at(side, fraction::KNEE * crotch_y).ok_or("expected a knee, found no leg section")?;
-        joints.insert(leg_name(prefix, "LowerLeg"), knee);
-        let ankle = leg_at(side, fraction::ANKLE * height).ok_or("expected an ankle, found no leg section")?;
-        joints.insert(leg_name(prefix, "Foot"), ankle);
+        let thigh = leg_at(side, below_crotch).ok_or(none_found("a thigh section below the crotch"))?;
+        skeleton.set(leg.upper_leg, Vec3::new(thigh.x, hip_y, thigh.z));
+        let knee = leg_at(side, fraction::KNEE * crotch_y).ok_or(none_found("a leg section at the knee"))?;
+        skeleton.set(leg.lower_leg, knee);
+        let ankle = leg_at(side, fraction::ANKLE * height).ok_or(none_found("a leg section at the ankle"))?;
+        skeleton.set(leg.foot, ankle);
         let part = if side == 0 { Part::LeftLeg } else { Part::RightLeg };
-        let (toes, tip) = foot(positions, &parts, part, height).ok_or("expected a foot on the floor, found none")?;
-        joints.insert(leg_name(prefix, "Toes"), toes);
-        joints.insert(leg_name(prefix, "ToeTip"), tip);
+        let (toes, tip) =
+            foot(found.positions, &found.parts, part, height).ok_or(none_found("a foot on the floor"))?;
+        skeleton.set(leg.toes, toes);
+        skeleton.set(leg.tip, tip);
     }
-    let hips_y = hip_y + 0.015 * height;
-    let hips = centre_at(hips_y).ok_or("expected a pelvis section, found none")?;
-    joints.insert("hips", hips);
-    let neck_base = neck_y - 0.01 * height;
-    joints.insert("spine", centre_at(hips_y + 0.35 * (neck_base - hips_y)).ok_or("no spine section")?);
-    joints.insert("chest", centre_at(hips_y + 0.70 * (neck_base - hips_y)).ok_or("no chest section")?);
-    joints.insert("neck", centre_at(neck_base).ok_or("no neck section")?);
-    joints.insert("head", centre_at(neck_y + 0.05 * height).ok_or("no head section")?);
-    let top = slices.sections.last().and_then(|s| s.contours.first()).map(|c| c.centre()).unwrap_or(Vec2::ZERO);
-    joints.insert("headTop", Vec3::new(top.x, height, top.y));
+    Ok(())
+}
 
-    // Arms.
-    let mut angles = Vec::new();
-    let mut upper_arm_thickness = Vec::new();
-    for (side, prefix) in [(0usize, "left"), (1usize, "right")] {
-        let sign = if side == 0 { 1.0 } else { -1.0 };
+/// Hips, spine, chest, neck, head and the crown, on the torso's centre line.
+fn place_trunk(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+    let (height, neck_y) = (found.height, found.neck_y);
+    let hips_y = fraction::HIP * found.crotch_y + 0.015 * height;
+    let hips = found.centre_at(hips_y).ok_or(none_found("a pelvis section"))?;
+    skeleton.set(BodyJoint::Hips, hips);
+    let neck_base = neck_y - 0.01 * height;
+    let at = |y: f32, what: &'static str| found.centre_at(y).ok_or(none_found(what));
+    skeleton.set(BodyJoint::Spine, at(hips_y + 0.35 * (neck_base - hips_y), "a spine section")?);
+    skeleton.set(BodyJoint::Chest, at(hips_y + 0.70 * (neck_base - hips_y), "a chest section")?);
+    skeleton.set(BodyJoint::Neck, at(neck_base, "a neck section")?);
+    skeleton.set(BodyJoint::Head, at(neck_y + 0.05 * height, "a head section")?);
+    let top =
+        found.slices.sections.last().and_then(|s| s.contours.first()).map(|c| c.centre()).unwrap_or(Vec2::ZERO);
+    skeleton.set(BodyJoint::HeadTop, Vec3::new(top.x, height, top.y));
+    Ok(())
+}
+
+/// What placing the arms measured on the way.
+struct ArmFigures {
+    /// Per arm, the shoulder-to-wrist angle below horizontal, degrees.
+    angles_deg: Vec<f32>,
+    /// Per arm, the upper arm's thickness near its root.
+    upper_arm_thickness: Vec<f32>,
+}
+
+/// Clavicle, shoulder, elbow, wrist and fingertip of each arm, from sections across the
+/// arm's own axis.
+fn place_arms(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<ArmFigures, Mismatch> {
+    let (positions, weld, height, armpit_y, neck_y) =
+        (found.positions, found.weld, found.height, found.armpit_y, found.neck_y);
+    let central = found.central();
+    let torso_at_armpit = &found.torso_at_armpit;
+    let mut figures = ArmFigures { angles_deg: Vec::new(), upper_arm_thickness: Vec::new() };
+    for (side, body_side) in Side::BOTH.into_iter().enumerate() {
+        let sign = body_side.sign();
         let part = if side == 0 { Part::LeftArm } else { Part::RightArm };
         // The torso's side a little below the armpit, clear of where the arm blends in.
-        let side_section = central[slices.index(armpit_y - 0.02 * height)].unwrap_or(&torso_at_armpit);
+        let side_section = central[found.slices.index(armpit_y - 0.02 * height)].unwrap_or(torso_at_armpit);
         let edge = if side == 0 { side_section.max.x } else { side_section.min.x };
         let shoulder_joint = Vec3::new(
             edge - sign * fraction::SHOULDER_INSET * height,
             (fraction::SHOULDER * height).max(armpit_y + 0.01 * height),
             torso_at_armpit.centre().y,
         );
-        let arm = Arm::new(positions, triangles, &parts, part)
-            .ok_or_else(|| format!("expected a {prefix} arm, found too few vertices lateral to the torso"))?;
+        let arm = Arm::new(positions, found.triangles, &found.parts, part).ok_or_else(|| {
+            Mismatch::new(format!("a {} arm", side_name(body_side)), "too few vertices lateral to the torso")
+        })?;
         let tip = arm.farthest_from(positions, shoulder_joint);
         // The shoulder joint lies on the upper arm's own axis: extend the centre line of two
         // sections near the arm's root back to the torso's side (or, for an arm that hangs,
@@ -329,41 +414,48 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
             _ => shoulder_joint,
         };
         let tip = arm.farthest_from(positions, shoulder_joint);
-        let along = |f: f32| arm.centre_across(positions, weld, shoulder_joint, tip, f);
-        let elbow = along(fraction::ELBOW).ok_or_else(|| format!("expected a {prefix} elbow, found no arm section"))?;
-        let wrist = along(fraction::WRIST).ok_or_else(|| format!("expected a {prefix} wrist, found no arm section"))?;
+        let along = |f: f32, what: &'static str| {
+            arm.centre_across(positions, weld, shoulder_joint, tip, f)
+                .ok_or_else(|| Mismatch::new(format!("a {} arm section at the {what}", side_name(body_side)), "none"))
+        };
+        let elbow = along(fraction::ELBOW, "elbow")?;
+        let wrist = along(fraction::WRIST, "wrist")?;
         if let Some(t) = arm.thickness_across(positions, weld, shoulder_joint, tip, 0.15) {
-            upper_arm_thickness.push(t);
+            figures.upper_arm_thickness.push(t);
         }
         let d = wrist - shoulder_joint;
-        angles.push((-d.y).atan2(Vec2::new(d.x, d.z).length()).to_degrees());
+        figures.angles_deg.push((-d.y).atan2(Vec2::new(d.x, d.z).length()).to_degrees());
         let clavicle_y = neck_y - 0.04 * height;
-        let clavicle = centre_at(clavicle_y).unwrap_or(Vec3::new(0.0, clavicle_y, 0.0));
-        joints.insert(leg_name(prefix, "Shoulder"), Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z));
-        joints.insert(leg_name(prefix, "UpperArm"), shoulder_joint);
-        joints.insert(leg_name(prefix, "LowerArm"), elbow);
-        joints.insert(leg_name(prefix, "Hand"), wrist);
-        joints.insert(leg_name(prefix, "HandTip"), tip);
+        let clavicle = found.centre_at(clavicle_y).unwrap_or(Vec3::new(0.0, clavicle_y, 0.0));
+        let joints = BodyJoint::arm(body_side);
+        skeleton.set(joints.shoulder, Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z));
+        skeleton.set(joints.upper_arm, shoulder_joint);
+        skeleton.set(joints.lower_arm, elbow);
+        skeleton.set(joints.hand, wrist);
+        skeleton.set(joints.tip, tip);
     }
-    let angle = angles.iter().sum::<f32>() / angles.len().max(1) as f32;
-    let pose = if angle < 25.0 {
-        Pose::T
-    } else if angle < 65.0 {
-        Pose::A
-    } else {
-        Pose::ArmsDown
-    };
+    Ok(figures)
+}
 
-    let joints: Vec<(&'static str, Vec3)> =
-        JOINTS.iter().map(|(name, _)| (*name, joints.get(name).copied().unwrap_or(Vec3::ZERO))).collect();
-    let get = |n: &str| joints.iter().find(|(j, _)| *j == n).map_or(Vec3::ZERO, |(_, p)| *p);
-    let segments_m: BTreeMap<String, f32> = JOINTS
-        .iter()
-        .filter_map(|(child, parent)| parent.map(|p| (format!("{p}-{child}"), get(p).distance(get(child)))))
+fn side_name(side: Side) -> &'static str {
+    match side {
+        Side::Left => "left",
+        Side::Right => "right",
+    }
+}
+
+/// The measurements an apparel user expects, from the skeleton and the torso's sections.
+fn measurements(found: &Found<'_>, skeleton: &Skeleton, upper_arm_thickness: &[f32]) -> Measurements {
+    let (height, crotch_y, armpit_y) = (found.height, found.crotch_y, found.armpit_y);
+    let central = found.central();
+    let get = |j: BodyJoint| skeleton.get(j);
+    let segments_m: BTreeMap<String, f32> = BodyJoint::ALL
+        .into_iter()
+        .filter_map(|child| child.parent().map(|p| (format!("{p}-{child}"), get(p).distance(get(child)))))
         .collect();
-    let limb = |names: [&str; 3]| get(names[0]).distance(get(names[1])) + get(names[1]).distance(get(names[2]));
+    let limb = |a: BodyJoint, b: BodyJoint, c: BodyJoint| get(a).distance(get(b)) + get(b).distance(get(c));
     let torso_girth = |from: f32, to: f32, pick_max: bool| {
-        let girths = (slices.index(from)..=slices.index(to)).filter_map(|k| central[k].map(|c| c.girth));
+        let girths = (found.slices.index(from)..=found.slices.index(to)).filter_map(|k| central[k].map(|c| c.girth));
         if pick_max {
             girths.fold(0.0, f32::max)
         } else {
@@ -372,33 +464,26 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
     };
     let waist_from = crotch_y + 0.1 * height;
     let waist_to = (armpit_y - 0.08 * height).max(waist_from);
-    let measurements = Measurements {
+    let arm = |s: Side| {
+        let a = BodyJoint::arm(s);
+        limb(a.upper_arm, a.lower_arm, a.hand)
+    };
+    let leg = |s: Side| {
+        let l = BodyJoint::leg(s);
+        limb(l.upper_leg, l.lower_leg, l.foot)
+    };
+    Measurements {
         stature_m: height,
-        shoulder_width_m: get("leftUpperArm").distance(get("rightUpperArm"))
+        shoulder_width_m: get(BodyJoint::LeftUpperArm).distance(get(BodyJoint::RightUpperArm))
             + upper_arm_thickness.iter().sum::<f32>() / upper_arm_thickness.len().max(1) as f32,
-        chest_girth_m: central[slices.index(armpit_y - 0.03 * height)].map_or(0.0, |c| c.girth),
+        chest_girth_m: central[found.slices.index(armpit_y - 0.03 * height)].map_or(0.0, |c| c.girth),
         waist_girth_m: torso_girth(waist_from, waist_to, false),
         hip_girth_m: torso_girth(crotch_y + 0.01 * height, waist_from, true),
         inseam_m: crotch_y,
-        arm_length_m: (limb(["leftUpperArm", "leftLowerArm", "leftHand"])
-            + limb(["rightUpperArm", "rightLowerArm", "rightHand"]))
-            / 2.0,
-        leg_length_m: (limb(["leftUpperLeg", "leftLowerLeg", "leftFoot"])
-            + limb(["rightUpperLeg", "rightLowerLeg", "rightFoot"]))
-            / 2.0,
+        arm_length_m: (arm(Side::Left) + arm(Side::Right)) / 2.0,
+        leg_length_m: (leg(Side::Left) + leg(Side::Right)) / 2.0,
         segments_m,
-    };
-    Ok(Measured {
-        pose,
-        landmarks: Landmarks { crotch_m: crotch_y, armpit_m: armpit_y, neck_m: neck_y },
-        measurements,
-        joints,
-        parts,
-    })
-}
-
-fn leg_name(prefix: &str, joint: &str) -> &'static str {
-    JOINTS.iter().map(|(n, _)| *n).find(|n| n.strip_prefix(prefix).is_some_and(|rest| rest == joint)).unwrap_or("hips")
+    }
 }
 
 /// The two legs from the shins up to the crotch.
@@ -409,15 +494,14 @@ struct Legs {
     crotch: usize,
 }
 
-fn track_legs(slices: &Slices, height: f32) -> Result<Legs, String> {
+fn track_legs(slices: &Slices, height: f32) -> Result<Legs, Mismatch> {
     let start = slices.index(fraction::SHIN * height);
     let shin = &slices.sections[start].contours;
     let side = |sign: f32| shin.iter().filter(|c| c.centre().x * sign > 0.0).max_by(|a, b| a.girth.total_cmp(&b.girth));
     let (Some(left), Some(right)) = (side(1.0), side(-1.0)) else {
-        return Err(format!(
-            "expected two legs at {:.0}% of the height, found {} contours",
-            100.0 * fraction::SHIN,
-            shin.len()
+        return Err(Mismatch::new(
+            format!("two legs at {:.0}% of the height", 100.0 * fraction::SHIN),
+            format!("{} contours", shin.len()),
         ));
     };
     let mut contours: Vec<[Option<Contour>; 2]> = vec![[None, None]; slices.sections.len()];
@@ -434,7 +518,10 @@ fn track_legs(slices: &Slices, height: f32) -> Result<Legs, String> {
                 .map(|(i, _)| i)
         };
         let (Some(l), Some(r)) = (pick(&prev[0]), pick(&prev[1])) else {
-            return Err(format!("expected the legs to continue up to a crotch, lost them at {:.2} m", slices.y(k)));
+            return Err(Mismatch::new(
+                "the legs to continue up to a crotch",
+                format!("no leg section at {:.2} m", slices.y(k)),
+            ));
         };
         if l == r || k as f32 * slices.dy > 0.65 * height {
             return Ok(Legs { contours, crotch: k });
@@ -442,7 +529,7 @@ fn track_legs(slices: &Slices, height: f32) -> Result<Legs, String> {
         prev = [here[l].clone(), here[r].clone()];
         contours[k] = [Some(here[l].clone()), Some(here[r].clone())];
     }
-    Err("expected the legs to meet at a crotch, found they never do".into())
+    Err(Mismatch::new("the legs to meet at a crotch", "they never do"))
 }
 
 /// The armpit slice: scanning down from the shoulders, the first slice where arm contours
@@ -454,7 +541,7 @@ fn find_armpits(
     crotch: usize,
     neck: usize,
     height: f32,
-) -> Result<usize, String> {
+) -> Result<usize, Mismatch> {
     let shoulder_from = slices.index(slices.y(neck) - 0.15 * height);
     let (widest_k, widest) = (shoulder_from..=neck)
         .filter_map(|k| central[k].map(|c| (k, c.width())))
@@ -488,7 +575,10 @@ fn find_armpits(
             return Ok(k);
         }
     }
-    Err("expected arms that leave the torso below the shoulders, found none (are the arms pressed to the body?)".into())
+    Err(Mismatch::new(
+        "arms that leave the torso below the shoulders",
+        "none (are the arms pressed to the body?)",
+    ))
 }
 
 #[allow(clippy::too_many_arguments)]

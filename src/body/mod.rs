@@ -9,9 +9,10 @@ use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Mismatch, Result};
 
 pub mod components;
+pub mod joint;
 pub mod measure;
 pub mod obj;
 pub mod orient;
@@ -62,20 +63,18 @@ impl BodyMesh {
     /// # Errors
     /// [`Error::Mesh`] naming the first problem.
     pub fn sanity_check(&self, path: &Path) -> Result<()> {
-        let problem = |p: String| Err(Error::Mesh { path: path.into(), problem: p });
+        let problem = |expected: String, found: String| {
+            Err(Error::Mesh { path: path.into(), problem: Mismatch::new(expected, found) })
+        };
         if self.triangles.is_empty() {
-            return problem("expected at least one face with three or more vertices, found none".into());
+            return problem("at least one face with three or more vertices".into(), "none".into());
         }
         let n = self.positions.len();
         if let Some((t, tri)) = self.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
-            return problem(format!("face {} uses a vertex past the {n} vertices of the file ({tri:?})", t + 1));
+            return problem(format!("face {} to use vertices among the {n} of the file", t + 1), format!("{tri:?}"));
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return problem(format!(
-                "expected finite vertex positions, found {} at vertex {}",
-                self.positions[i],
-                i + 1
-            ));
+            return problem("finite vertex positions".into(), format!("{} at vertex {}", self.positions[i], i + 1));
         }
         Ok(())
     }

@@ -11,6 +11,7 @@ use glam::Vec3;
 use serde::Serialize;
 
 use super::slice::{self, Plane};
+use crate::error::Mismatch;
 use crate::space::{Axis, SignedAxis, Units};
 
 /// How each value was decided.
@@ -152,35 +153,39 @@ pub fn bounds(points: &[Vec3]) -> Option<(Vec3, Vec3)> {
 /// Decides units, up and front, taking what is given. Errors say what was looked for.
 ///
 /// # Errors
-/// A sentence naming what was looked for and not found.
-pub fn orient(surface: &Surface<'_>, body_points: &[Vec3], given: Given) -> Result<Orientation, String> {
-    let (min, max) = bounds(body_points).ok_or("expected a body, found no vertices")?;
+/// A [`Mismatch`] naming what was looked for and not found.
+pub fn orient(surface: &Surface<'_>, body_points: &[Vec3], given: Given) -> Result<Orientation, Mismatch> {
+    let (min, max) = bounds(body_points).ok_or(Mismatch::new("a body", "no vertices"))?;
     let extent = max - min;
     let longest = extent.max_element();
     let (up, up_source) = match given.up {
         Some(up) => (up, Source::Given),
         None => (
-            find_up(surface, body_points).ok_or(
-                "expected a standing human (a head at one end, two feet at the other), found no axis with that shape",
-            )?,
+            find_up(surface, body_points).ok_or(Mismatch::new(
+                "a standing human (a head at one end, two feet at the other)",
+                "no axis with that shape",
+            ))?,
             Source::Guessed,
         ),
     };
     let height = up.axis.of(extent);
     if height < 0.6 * longest {
-        return Err(format!(
-            "expected a standing human along {up}, found a height of {height} that is only {:.0}% of the longest extent {longest}",
-            100.0 * height / longest
+        return Err(Mismatch::new(
+            format!("a standing human along {up}"),
+            format!(
+                "a height of {height} that is only {:.0}% of the longest extent {longest}",
+                100.0 * height / longest
+            ),
         ));
     }
     let (front, front_source) = match given.front {
         Some(front) if front.axis == up.axis => {
-            return Err(format!("expected a front axis across {up}, found {front}"))
+            return Err(Mismatch::new(format!("a front axis across {up}"), front.to_string()))
         }
         Some(front) => (front, Source::Given),
         None => (
             find_front(surface, body_points, up)
-                .ok_or("expected feet and a torso to tell the front, found too few vertices")?,
+                .ok_or(Mismatch::new("feet and a torso to tell the front", "too few vertices"))?,
             Source::Guessed,
         ),
     };
@@ -188,7 +193,10 @@ pub fn orient(surface: &Surface<'_>, body_points: &[Vec3], given: Given) -> Resu
         Some(u) => (u, Source::Given),
         None => (
             Units::for_height(height).ok_or_else(|| {
-                format!("expected a person 1.0 to 2.2 m tall in m, dm, cm, mm or in, found a height of {height} file units (use --units)")
+                Mismatch::new(
+                    "a person 1.0 to 2.2 m tall in m, dm, cm, mm or in",
+                    format!("a height of {height} file units (use --units)"),
+                )
             })?,
             Source::Guessed,
         ),

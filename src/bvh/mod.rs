@@ -14,6 +14,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use crate::error::{Error, Result};
+pub use crate::error::{ParseError, ParseErrorKind};
 
 pub mod analyze;
 mod lex;
@@ -101,6 +102,12 @@ impl Joint {
     /// True when the joint has at least one position channel.
     pub fn has_position_channels(&self) -> bool {
         self.channels.iter().any(|c| matches!(c, Channel::Position(_)))
+    }
+
+    /// This joint's values within one frame's values, in its CHANNELS order (empty when the
+    /// frame is too short, which a parsed `Bvh` never has).
+    pub fn values<'a>(&self, frame: &'a [f32]) -> &'a [f32] {
+        frame.get(self.first_channel..self.first_channel + self.channels.len()).unwrap_or(&[])
     }
 }
 
@@ -222,78 +229,16 @@ impl Bvh {
     pub fn find(&self, name: &str) -> Option<JointId> {
         self.joints.iter().position(|j| j.name == name).map(|i| JointId(i as u16))
     }
-}
 
-/// A parse error with its 1-based line number, before a path is attached.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ParseError {
-    /// 1-based line.
-    pub line: usize,
-    /// What is wrong.
-    pub kind: ParseErrorKind,
-}
-
-/// What is wrong at a place in a BVH file.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParseErrorKind {
-    /// A keyword, a number or a brace was expected and something else stood there.
-    #[error("expected {expected}, found {found}")]
-    Expected {
-        /// What belongs there.
-        expected: String,
-        /// What is there, quoted, or `end of file` / `end of line`.
-        found: String,
-    },
-    /// A CHANNELS line names something that is not one of the six channels.
-    #[error(
-        "expected a channel name (Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation), found {0:?}"
-    )]
-    UnknownChannel(String),
-    /// A CHANNELS count does not match the names after it.
-    #[error("expected {declared} channel names after CHANNELS {declared}, found {found} ({names:?})")]
-    ChannelCount {
-        /// The count written.
-        declared: String,
-        /// Names found on the line.
-        found: usize,
-        /// The names, space-separated.
-        names: String,
-    },
-    /// A frame line holds the wrong number of values.
-    #[error("expected {expected} values in frame {frame} (one per channel), found {found}")]
-    ValueCount {
-        /// 0-based frame index.
-        frame: usize,
-        /// Channels per frame.
-        expected: usize,
-        /// Values on the line.
-        found: usize,
-    },
-    /// The file holds bytes that no text file holds.
-    #[error("expected text, found binary data (byte 0x{byte:02x} at column {column})")]
-    Binary {
-        /// The offending byte.
-        byte: u8,
-        /// 1-based column.
-        column: usize,
-    },
-    /// A limit of the reader was passed.
-    #[error("expected at most {limit} {what}, found more")]
-    Limit {
-        /// What was counted.
-        what: &'static str,
-        /// The most that is accepted.
-        limit: usize,
-    },
-    /// The operating system failed to deliver the bytes.
-    #[error("could not read: {0}")]
-    Read(String),
-}
-
-impl ParseErrorKind {
-    /// Shorthand for [`ParseErrorKind::Expected`].
-    pub fn expected(expected: impl Into<String>, found: impl Into<String>) -> Self {
-        ParseErrorKind::Expected { expected: expected.into(), found: found.into() }
+    /// Per joint, its children in file order.
+    pub fn children(&self) -> Vec<Vec<JointId>> {
+        let mut children = vec![Vec::new(); self.joints.len()];
+        for (i, joint) in self.joints.iter().enumerate() {
+            if let Some(list) = joint.parent.and_then(|p| children.get_mut(p.index())) {
+                list.push(JointId(i as u16));
+            }
+        }
+        children
     }
 }
 

@@ -79,7 +79,7 @@ pub fn local_translation(joint: &Joint, values: &[f32], reading: PositionReading
 
 /// `parent_from_joint` of one joint in one frame.
 pub fn local_transform(joint: &Joint, frame: &[f32], reading: PositionReading) -> Transform {
-    let values = frame.get(joint.first_channel..joint.first_channel + joint.channels.len()).unwrap_or(&[]);
+    let values = joint.values(frame);
     Transform {
         translation: local_translation(joint, values, reading),
         rotation: local_rotation(&joint.channels, values),

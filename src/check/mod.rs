@@ -12,15 +12,16 @@ use glam::{Mat4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Mismatch, Result};
 
 /// Largest distance allowed between a vertex skinned in the bind pose and the vertex as
 /// stored, and between the file's deformation and the pipeline's, metres (0.1 mm: f32
 /// rounding over a body-sized scene is a few micrometres, so this is a bug, not noise).
 pub const TOLERANCE_M: f32 = 1e-4;
 
-/// How far a vertex's weights may sum from 1 (the validator's 2e-7 per non-zero weight).
-const WEIGHT_SUM_TOLERANCE: f32 = 2e-7 * 4.0;
+/// How far a vertex's weights may sum from 1 (the validator's 2e-7 per non-zero weight, for
+/// four weights).
+pub const WEIGHT_SUM_TOLERANCE: f32 = 2e-7 * 4.0;
 
 #[derive(Debug, Clone)]
 struct NodeTrs {
@@ -46,27 +47,45 @@ struct Channel {
     step: bool,
 }
 
-/// A skinned mesh read back from a file.
+/// One skinned primitive of a file.
 #[derive(Debug, Clone)]
-pub struct Model {
-    /// The file.
-    pub path: PathBuf,
+pub struct Primitive {
+    /// `mesh name` or `mesh name #k` for a mesh's k-th primitive (from 0) after the first.
+    pub name: String,
     /// Vertex positions as stored.
     pub positions: Vec<Vec3>,
     joints: Vec<[u16; 4]>,
     weights: Vec<[f32; 4]>,
-    skin_nodes: Vec<usize>,
+    /// Index into the model's skins.
+    skin: usize,
+}
+
+#[derive(Debug, Clone)]
+struct SkinData {
+    nodes: Vec<usize>,
     inverse_bind: Vec<Mat4>,
+}
+
+/// Every skinned mesh read back from a file, with its skeleton and animation.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The file.
+    pub path: PathBuf,
+    /// Every primitive of every mesh on a node with a skin, in node order.
+    pub primitives: Vec<Primitive>,
+    skins: Vec<SkinData>,
     nodes: Vec<NodeTrs>,
     channels: Vec<Channel>,
     /// Animation length, seconds.
     pub duration_secs: f32,
 }
 
-/// What the file's own data says, without the pipeline's expectations.
+/// What one primitive's own data says.
 #[derive(Debug, Clone, Serialize)]
-pub struct FileReport {
-    /// Vertices of the skinned primitive.
+pub struct PrimitiveReport {
+    /// The primitive, as [`Primitive::name`].
+    pub name: String,
+    /// Its vertices.
     pub vertices: usize,
     /// Joints of its skin.
     pub joints: usize,
@@ -77,41 +96,84 @@ pub struct FileReport {
     pub bind_pose_error_m: f32,
     /// Whether every inverse bind matrix is invertible and every value finite.
     pub finite_and_invertible: bool,
+}
+
+/// What the file's own data says, without the pipeline's expectations.
+#[derive(Debug, Clone, Serialize)]
+pub struct FileReport {
+    /// Vertices of every skinned primitive.
+    pub vertices: usize,
+    /// Joints of the first skin.
+    pub joints: usize,
+    /// The largest weight-sum error of any primitive.
+    pub max_weight_sum_error: f32,
+    /// The largest bind-pose error of any primitive, metres.
+    pub bind_pose_error_m: f32,
+    /// Whether every primitive's matrices invert and values are finite.
+    pub finite_and_invertible: bool,
     /// Animation length, seconds.
     pub duration_secs: f32,
+    /// Each skinned primitive.
+    pub primitives: Vec<PrimitiveReport>,
 }
 
-fn bad(path: &Path, what: impl Into<String>) -> Error {
-    Error::Body { path: path.into(), problem: what.into() }
+fn bad(path: &Path, expected: &'static str, found: impl Into<std::borrow::Cow<'static, str>>) -> Error {
+    Error::Gltf { path: path.into(), problem: Mismatch::new(expected, found) }
 }
 
-/// Reads a glTF or GLB file for skinning.
+/// Reads a glTF or GLB file for skinning: every skinned primitive, the nodes, and the first
+/// animation.
 ///
 /// # Errors
-/// [`Error::Body`] when the file cannot be imported or has no skinned primitive.
+/// [`Error::Gltf`] when the file cannot be imported, has no skinned primitive, or a skinned
+/// primitive lacks positions, joints or weights for every vertex.
 pub fn read(path: &Path) -> Result<Model> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| bad(path, format!("could not read glTF: {e}")))?;
+    let (doc, buffers, _) = gltf::import(path).map_err(|e| bad(path, "a readable glTF file", e.to_string()))?;
     let get = |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| &d.0[..]);
-    let mesh_node = doc
-        .nodes()
-        .find(|n| n.skin().is_some() && n.mesh().is_some())
-        .ok_or_else(|| bad(path, "expected a node with a mesh and a skin, found none"))?;
-    let skin = mesh_node.skin().ok_or_else(|| bad(path, "no skin"))?;
-    let primitive = mesh_node
-        .mesh()
-        .and_then(|m| m.primitives().next())
-        .ok_or_else(|| bad(path, "expected a primitive, found none"))?;
-    let reader = primitive.reader(get);
-    let positions: Vec<Vec3> =
-        reader.read_positions().ok_or_else(|| bad(path, "no POSITION"))?.map(Vec3::from_array).collect();
-    let joints: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| bad(path, "no JOINTS_0"))?.into_u16().collect();
-    let weights: Vec<[f32; 4]> = reader.read_weights(0).ok_or_else(|| bad(path, "no WEIGHTS_0"))?.into_f32().collect();
-    let skin_reader = skin.reader(get);
-    let inverse_bind: Vec<Mat4> = skin_reader
-        .read_inverse_bind_matrices()
-        .map(|m| m.map(|c| Mat4::from_cols_array_2d(&c)).collect())
-        .unwrap_or_else(|| vec![Mat4::IDENTITY; skin.joints().count()]);
-    let skin_nodes: Vec<usize> = skin.joints().map(|n| n.index()).collect();
+    let skins: Vec<SkinData> = doc
+        .skins()
+        .map(|skin| SkinData {
+            nodes: skin.joints().map(|n| n.index()).collect(),
+            inverse_bind: skin
+                .reader(get)
+                .read_inverse_bind_matrices()
+                .map(|m| m.map(|c| Mat4::from_cols_array_2d(&c)).collect())
+                .unwrap_or_else(|| vec![Mat4::IDENTITY; skin.joints().count()]),
+        })
+        .collect();
+    let mut primitives = Vec::new();
+    for node in doc.nodes() {
+        let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else { continue };
+        for (k, primitive) in mesh.primitives().enumerate() {
+            let mesh_name = mesh.name().map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
+            let name = if k == 0 { mesh_name } else { format!("{mesh_name} #{k}") };
+            let reader = primitive.reader(get);
+            let missing = |what: &'static str| bad(path, what, format!("none in {name}"));
+            let positions: Vec<Vec3> =
+                reader.read_positions().ok_or_else(|| missing("POSITION"))?.map(Vec3::from_array).collect();
+            let joints: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| missing("JOINTS_0"))?.into_u16().collect();
+            let weights: Vec<[f32; 4]> =
+                reader.read_weights(0).ok_or_else(|| missing("WEIGHTS_0"))?.into_f32().collect();
+            if joints.len() != positions.len() || weights.len() != positions.len() {
+                return Err(bad(
+                    path,
+                    "JOINTS_0 and WEIGHTS_0 for every vertex",
+                    format!("{} and {} for {} vertices in {name}", joints.len(), weights.len(), positions.len()),
+                ));
+            }
+            primitives.push(Primitive { name, positions, joints, weights, skin: skin.index() });
+        }
+    }
+    if primitives.is_empty() {
+        return Err(bad(path, "a node with a mesh and a skin", "none"));
+    }
+    let nodes = read_nodes(&doc);
+    let (channels, duration_secs) = read_animation(&doc, get, path)?;
+    Ok(Model { path: path.into(), primitives, skins, nodes, channels, duration_secs })
+}
+
+/// Every node's rest transform and parent.
+fn read_nodes(doc: &gltf::Document) -> Vec<NodeTrs> {
     let mut nodes: Vec<NodeTrs> = doc
         .nodes()
         .map(|n| {
@@ -139,41 +201,34 @@ pub fn read(path: &Path) -> Result<Model> {
             }
         }
     }
+    nodes
+}
+
+/// The first animation's channels and its length in seconds.
+fn read_animation<'a>(
+    doc: &'a gltf::Document,
+    get: impl Clone + Fn(gltf::Buffer<'a>) -> Option<&'a [u8]>,
+    path: &Path,
+) -> Result<(Vec<Channel>, f32)> {
     let mut channels = Vec::new();
     let mut duration_secs = 0.0f32;
-    if let Some(animation) = doc.animations().next() {
-        for ch in animation.channels() {
-            let r = ch.reader(get);
-            let times: Vec<f32> = r.read_inputs().ok_or_else(|| bad(path, "animation without times"))?.collect();
-            duration_secs = duration_secs.max(times.last().copied().unwrap_or(0.0));
-            let values = match r.read_outputs().ok_or_else(|| bad(path, "animation without values"))? {
-                gltf::animation::util::ReadOutputs::Translations(t) => {
-                    Values::Translation(t.map(Vec3::from_array).collect())
-                }
-                gltf::animation::util::ReadOutputs::Rotations(q) => {
-                    Values::Rotation(q.into_f32().map(Quat::from_array).collect())
-                }
-                gltf::animation::util::ReadOutputs::Scales(s) => Values::Scale(s.map(Vec3::from_array).collect()),
-                gltf::animation::util::ReadOutputs::MorphTargetWeights(_) => continue,
-            };
-            let step = ch.sampler().interpolation() == gltf::animation::Interpolation::Step;
-            channels.push(Channel { node: ch.target().node().index(), times, values, step });
-        }
+    let Some(animation) = doc.animations().next() else { return Ok((channels, duration_secs)) };
+    for ch in animation.channels() {
+        let r = ch.reader(get.clone());
+        let times: Vec<f32> = r.read_inputs().ok_or_else(|| bad(path, "animation key times", "none"))?.collect();
+        duration_secs = duration_secs.max(times.last().copied().unwrap_or(0.0));
+        let values = match r.read_outputs().ok_or_else(|| bad(path, "animation key values", "none"))? {
+            gltf::animation::util::ReadOutputs::Translations(t) => Values::Translation(t.map(Vec3::from_array).collect()),
+            gltf::animation::util::ReadOutputs::Rotations(q) => {
+                Values::Rotation(q.into_f32().map(Quat::from_array).collect())
+            }
+            gltf::animation::util::ReadOutputs::Scales(s) => Values::Scale(s.map(Vec3::from_array).collect()),
+            gltf::animation::util::ReadOutputs::MorphTargetWeights(_) => continue,
+        };
+        let step = ch.sampler().interpolation() == gltf::animation::Interpolation::Step;
+        channels.push(Channel { node: ch.target().node().index(), times, values, step });
     }
-    if joints.len() != positions.len() || weights.len() != positions.len() {
-        return Err(bad(path, "expected JOINTS_0 and WEIGHTS_0 for every vertex"));
-    }
-    Ok(Model {
-        path: path.into(),
-        positions,
-        joints,
-        weights,
-        skin_nodes,
-        inverse_bind,
-        nodes,
-        channels,
-        duration_secs,
-    })
+    Ok((channels, duration_secs))
 }
 
 /// Samples keys at `t` by the glTF rules.
@@ -238,45 +293,76 @@ impl Model {
         (0..local.len()).map(|i| resolve(i, &local, &mut world, 0)).collect()
     }
 
-    /// Every vertex skinned at `time` (`None`: the rest transforms of the nodes).
-    pub fn skin(&self, time: Option<f32>) -> Vec<Vec3> {
+    /// Every vertex of every primitive skinned at `time` (`None`: the rest transforms of
+    /// the nodes), in [`Model::primitives`] order.
+    pub fn skin(&self, time: Option<f32>) -> Vec<Vec<Vec3>> {
         let world = self.world(time);
-        let joint_matrices: Vec<Mat4> = self
-            .skin_nodes
+        let joint_matrices: Vec<Vec<Mat4>> = self
+            .skins
             .iter()
-            .zip(&self.inverse_bind)
-            .map(|(&n, ibm)| world.get(n).copied().unwrap_or(Mat4::IDENTITY) * *ibm)
+            .map(|s| {
+                s.nodes
+                    .iter()
+                    .zip(&s.inverse_bind)
+                    .map(|(&n, ibm)| world.get(n).copied().unwrap_or(Mat4::IDENTITY) * *ibm)
+                    .collect()
+            })
             .collect();
-        self.positions
-            .par_iter()
-            .zip(self.joints.par_iter().zip(&self.weights))
-            .map(|(p, (j, w))| {
-                let v = Vec4::new(p.x, p.y, p.z, 1.0);
-                let mut out = Vec4::ZERO;
-                for k in 0..4 {
-                    if w[k] != 0.0 {
-                        out += w[k] * (joint_matrices.get(j[k] as usize).copied().unwrap_or(Mat4::IDENTITY) * v);
-                    }
-                }
-                out.truncate()
+        self.primitives
+            .iter()
+            .map(|prim| {
+                let matrices = joint_matrices.get(prim.skin).map_or(&[][..], Vec::as_slice);
+                prim.positions
+                    .par_iter()
+                    .zip(prim.joints.par_iter().zip(&prim.weights))
+                    .map(|(p, (j, w))| {
+                        let v = Vec4::new(p.x, p.y, p.z, 1.0);
+                        let mut out = Vec4::ZERO;
+                        for k in 0..4 {
+                            if w[k] != 0.0 {
+                                out += w[k] * (matrices.get(j[k] as usize).copied().unwrap_or(Mat4::IDENTITY) * v);
+                            }
+                        }
+                        out.truncate()
+                    })
+                    .collect()
             })
             .collect()
     }
 
-    /// The file's own checks: weights, inverse bind matrices, the bind pose.
+    /// The file's own checks, per primitive: weights, inverse bind matrices, the bind pose.
     pub fn report(&self) -> FileReport {
-        let max_weight_sum_error = self.weights.iter().map(|w| (w.iter().sum::<f32>() - 1.0).abs()).fold(0.0, f32::max);
         let rest = self.skin(None);
-        let bind_pose_error_m = rest.iter().zip(&self.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
-        let finite_and_invertible = self.inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12)
-            && self.positions.iter().all(|p| p.is_finite());
+        let primitives: Vec<PrimitiveReport> = self
+            .primitives
+            .iter()
+            .zip(&rest)
+            .map(|(prim, rest)| {
+                let skin = self.skins.get(prim.skin);
+                let inverse_bind = skin.map_or(&[][..], |s| s.inverse_bind.as_slice());
+                PrimitiveReport {
+                    name: prim.name.clone(),
+                    vertices: prim.positions.len(),
+                    joints: skin.map_or(0, |s| s.nodes.len()),
+                    max_weight_sum_error: prim
+                        .weights
+                        .iter()
+                        .map(|w| (w.iter().sum::<f32>() - 1.0).abs())
+                        .fold(0.0, f32::max),
+                    bind_pose_error_m: rest.iter().zip(&prim.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max),
+                    finite_and_invertible: inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12)
+                        && prim.positions.iter().all(|p| p.is_finite()),
+                }
+            })
+            .collect();
         FileReport {
-            vertices: self.positions.len(),
-            joints: self.skin_nodes.len(),
-            max_weight_sum_error,
-            bind_pose_error_m,
-            finite_and_invertible,
+            vertices: primitives.iter().map(|p| p.vertices).sum(),
+            joints: primitives.first().map_or(0, |p| p.joints),
+            max_weight_sum_error: primitives.iter().map(|p| p.max_weight_sum_error).fold(0.0, f32::max),
+            bind_pose_error_m: primitives.iter().map(|p| p.bind_pose_error_m).fold(0.0, f32::max),
+            finite_and_invertible: primitives.iter().all(|p| p.finite_and_invertible),
             duration_secs: self.duration_secs,
+            primitives,
         }
     }
 }
@@ -295,11 +381,32 @@ impl FileReport {
         )
     }
 
-    /// True when the file's own data holds: weights sum to 1, matrices invert, the bind pose
-    /// reproduces the mesh within [`TOLERANCE_M`].
+    /// The first check that does not hold, naming the primitive: weights that do not sum to
+    /// 1, matrices that do not invert, a bind pose that does not reproduce the mesh within
+    /// [`TOLERANCE_M`].
+    pub fn first_failure(&self) -> Option<Mismatch> {
+        self.primitives.iter().find_map(|p| {
+            if p.max_weight_sum_error > WEIGHT_SUM_TOLERANCE {
+                Some(Mismatch::new(
+                    format!("weights summing to 1 within {WEIGHT_SUM_TOLERANCE:.1e}"),
+                    format!("an error of {:.1e} in {}", p.max_weight_sum_error, p.name),
+                ))
+            } else if !p.finite_and_invertible {
+                Some(Mismatch::new("finite values and invertible inverse bind matrices", format!("others in {}", p.name)))
+            } else if p.bind_pose_error_m > TOLERANCE_M {
+                Some(Mismatch::new(
+                    format!("the bind pose to reproduce the mesh within {:.1} mm", TOLERANCE_M * 1e3),
+                    format!("{:.4} mm in {}", p.bind_pose_error_m * 1e3, p.name),
+                ))
+            } else {
+                None
+            }
+        })
+    }
+
+    /// True when every primitive's own data holds: weights sum to 1, matrices invert, the
+    /// bind pose reproduces the mesh within [`TOLERANCE_M`].
     pub fn passes(&self) -> bool {
-        self.max_weight_sum_error <= WEIGHT_SUM_TOLERANCE
-            && self.finite_and_invertible
-            && self.bind_pose_error_m <= TOLERANCE_M
+        self.first_failure().is_none()
     }
 }

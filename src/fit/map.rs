@@ -3,10 +3,13 @@
 //! found from the tree (the common ancestor of both legs and the head).
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use serde::Serialize;
 
+use crate::body::joint::BodyJoint;
 use crate::bvh::{Bvh, JointId};
+use crate::error::{Error, Mismatch, Result};
 
 /// A body role a BVH joint can play. Sided roles come in left and right.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -55,37 +58,42 @@ pub enum Role {
 impl Role {
     /// True for the body's left side.
     pub fn is_left(self) -> bool {
-        self.body_joint().starts_with("left")
+        self.body_joint().name().starts_with("left")
     }
 
     /// True for the body's right side.
     pub fn is_right(self) -> bool {
-        self.body_joint().starts_with("right")
+        self.body_joint().name().starts_with("right")
     }
 
-    /// The body joint (as `measure` names it) this role coincides with.
-    pub fn body_joint(self) -> &'static str {
+    /// The body joint this role coincides with.
+    pub fn body_joint(self) -> BodyJoint {
         match self {
-            Role::Hips => "hips",
-            Role::Neck => "neck",
-            Role::Head => "head",
-            Role::LeftShoulder => "leftShoulder",
-            Role::LeftUpperArm => "leftUpperArm",
-            Role::LeftLowerArm => "leftLowerArm",
-            Role::LeftHand => "leftHand",
-            Role::LeftUpperLeg => "leftUpperLeg",
-            Role::LeftLowerLeg => "leftLowerLeg",
-            Role::LeftFoot => "leftFoot",
-            Role::LeftToes => "leftToes",
-            Role::RightShoulder => "rightShoulder",
-            Role::RightUpperArm => "rightUpperArm",
-            Role::RightLowerArm => "rightLowerArm",
-            Role::RightHand => "rightHand",
-            Role::RightUpperLeg => "rightUpperLeg",
-            Role::RightLowerLeg => "rightLowerLeg",
-            Role::RightFoot => "rightFoot",
-            Role::RightToes => "rightToes",
+            Role::Hips => BodyJoint::Hips,
+            Role::Neck => BodyJoint::Neck,
+            Role::Head => BodyJoint::Head,
+            Role::LeftShoulder => BodyJoint::LeftShoulder,
+            Role::LeftUpperArm => BodyJoint::LeftUpperArm,
+            Role::LeftLowerArm => BodyJoint::LeftLowerArm,
+            Role::LeftHand => BodyJoint::LeftHand,
+            Role::LeftUpperLeg => BodyJoint::LeftUpperLeg,
+            Role::LeftLowerLeg => BodyJoint::LeftLowerLeg,
+            Role::LeftFoot => BodyJoint::LeftFoot,
+            Role::LeftToes => BodyJoint::LeftToes,
+            Role::RightShoulder => BodyJoint::RightShoulder,
+            Role::RightUpperArm => BodyJoint::RightUpperArm,
+            Role::RightLowerArm => BodyJoint::RightLowerArm,
+            Role::RightHand => BodyJoint::RightHand,
+            Role::RightUpperLeg => BodyJoint::RightUpperLeg,
+            Role::RightLowerLeg => BodyJoint::RightLowerLeg,
+            Role::RightFoot => BodyJoint::RightFoot,
+            Role::RightToes => BodyJoint::RightToes,
         }
+    }
+
+    /// The role that coincides with `joint`, if any.
+    pub fn for_body_joint(joint: BodyJoint) -> Option<Role> {
+        ALL_ROLES.into_iter().find(|r| r.body_joint() == joint)
     }
 }
 
@@ -217,8 +225,8 @@ pub fn is_ancestor(bvh: &Bvh, a: JointId, mut b: JointId) -> bool {
 /// `--map`) win.
 ///
 /// # Errors
-/// A sentence naming the roles that could not be found.
-pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, String> {
+/// A [`Mismatch`] naming a map entry the BVH lacks, or the roles that could not be found.
+pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, Mismatch> {
     let names: Vec<(Option<Side>, String)> = bvh.joints.iter().map(|j| split_side(&j.name)).collect();
     let mut roles: BTreeMap<Role, JointId> = BTreeMap::new();
     let has = |base: &str, side: Side| names.iter().any(|(s, b)| *s == Some(side) && b == base);
@@ -254,7 +262,9 @@ pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, Str
         roles.insert(Role::Neck, JointId(i as u16));
     }
     for (role, name) in overrides {
-        let id = bvh.find(name).ok_or_else(|| format!("the map names joint {name:?}, which the BVH does not have"))?;
+        let id = bvh.find(name).ok_or_else(|| {
+            Mismatch::new(format!("a BVH joint named {name:?} for {}, as the map says", role.body_joint()), "none")
+        })?;
         roles.insert(*role, id);
     }
     // The hips: the deepest joint above both legs and the head.
@@ -276,11 +286,12 @@ pub fn map(bvh: &Bvh, overrides: &BTreeMap<Role, String>) -> Result<Mapping, Str
             roles.entry(role).or_insert(joint);
         }
     }
-    let missing: Vec<&'static str> = required().filter(|r| !roles.contains_key(r)).map(|r| r.body_joint()).collect();
+    let missing: Vec<&'static str> =
+        required().filter(|r| !roles.contains_key(r)).map(|r| r.body_joint().name()).collect();
     if !missing.is_empty() {
-        return Err(format!(
-            "expected a humanoid skeleton, found no joint for {} (name them with --map)",
-            missing.join(", ")
+        return Err(Mismatch::new(
+            "a humanoid skeleton",
+            format!("no joint for {} (name them with --map)", missing.join(", ")),
         ));
     }
     Ok(Mapping { roles })
@@ -295,13 +306,8 @@ fn by_topology(bvh: &Bvh) -> Vec<(Role, JointId)> {
     use crate::bvh::analyze;
     let (rest, sites) = analyze::rest_points(bvh);
     let up = analyze::up_axis(bvh).0.unit();
-    let n = bvh.joints.len();
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (i, j) in bvh.joints.iter().enumerate() {
-        if let Some(p) = j.parent {
-            children[p.index()].push(i);
-        }
-    }
+    let children: Vec<Vec<usize>> =
+        bvh.children().into_iter().map(|c| c.into_iter().map(JointId::index).collect()).collect();
     // The farthest point of a subtree (joints and End Sites) along `dir`.
     let extreme = |root: usize, dir: glam::Vec3| -> glam::Vec3 {
         let mut best = rest[root];
@@ -427,6 +433,28 @@ fn role_is_upper_arm(r: Role) -> bool {
 
 fn role_is_shoulder(r: Role) -> bool {
     matches!(r, Role::LeftShoulder | Role::RightShoulder)
+}
+
+/// Reads a `--map` file: TOML with one key per role, named as `measure` names the joints,
+/// and the BVH joint that plays it: `leftUpperArm = "LeftArm"`.
+///
+/// # Errors
+/// [`Error::Io`] when the file cannot be read, [`Error::Fit`] naming the file for bad TOML
+/// or a key that is not a role.
+pub fn read_map(path: &Path) -> Result<BTreeMap<Role, String>> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.into(), source })?;
+    let fit_error = |problem: Mismatch| Error::Fit { path: path.into(), problem };
+    let table: BTreeMap<String, String> = toml::from_str(&text)
+        .map_err(|e| fit_error(Mismatch::new("role = \"joint\" lines", e.message().to_owned())))?;
+    table
+        .into_iter()
+        .map(|(key, joint)| {
+            BodyJoint::from_name(&key)
+                .and_then(Role::for_body_joint)
+                .map(|r| (r, joint))
+                .ok_or_else(|| fit_error(Mismatch::new("a role such as leftUpperArm", format!("{key:?}"))))
+        })
+        .collect()
 }
 
 #[cfg(test)]

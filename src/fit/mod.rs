@@ -6,15 +6,15 @@
 //! a `Fit`: per joint the scaled offset and bind rotation whose forward kinematics puts the
 //! drive joints on the body joints, the axis change from the BVH to the scene, and a report.
 
-use std::collections::BTreeMap;
-
-use glam::{Mat3, Quat, Vec3};
+use glam::{Quat, Vec3};
 use serde::Serialize;
 
+use crate::body::joint::Skeleton;
 use crate::bvh::analyze::{self, PositionReading};
 use crate::bvh::pose::{self, Transform};
 use crate::bvh::{Bvh, JointId};
-use crate::space::SignedAxis;
+use crate::error::Mismatch;
+use crate::space::{AxisChange, SignedAxis};
 
 pub mod map;
 
@@ -41,8 +41,8 @@ pub struct BoneReport {
 /// The coincided skeleton: the bind pose of the drive skeleton, in scene space.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fit {
-    /// `scene_from_bvh`: the rotation that takes the BVH's axes to the scene's.
-    pub scene_from_bvh: Quat,
+    /// The change from the BVH's axes to the scene's.
+    pub scene_from_bvh: AxisChange,
     /// Per joint, the scale applied to its OFFSET and position channels (length coincidence).
     pub scale: Vec<f32>,
     /// Per joint, its bind translation in its parent's frame: `scale * scene_from_bvh * OFFSET`.
@@ -85,45 +85,93 @@ fn arc_with_twist(a1: Vec3, b1: Vec3, a2: Vec3, b2: Vec3) -> Quat {
     Quat::from_axis_angle(axis, angle) * first
 }
 
-/// Coincides the drive skeleton with the body.
+/// What every step of the coincidence reads: the BVH, its roles and the body.
+struct Inputs<'a> {
+    bvh: &'a Bvh,
+    mapping: &'a Mapping,
+    body: &'a Skeleton,
+    /// Per BVH joint, the role it plays.
+    role_of: Vec<Option<Role>>,
+}
+
+impl Inputs<'_> {
+    fn joint(&self, role: Role) -> Result<JointId, Mismatch> {
+        self.mapping.get(role).ok_or_else(|| Mismatch::new(format!("a BVH joint for {}", role.body_joint()), "none"))
+    }
+
+    fn body_at(&self, role: Role) -> Vec3 {
+        self.body.get(role.body_joint())
+    }
+}
+
+/// Coincides the drive skeleton with the body, in named steps: the axes, the bone lengths,
+/// the pose (the bind pose), the root's motion, and the report.
 ///
 /// # Errors
-/// A sentence naming what was missing (a role without a body joint).
-pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<Fit, String> {
+/// A [`Mismatch`] naming what was missing (a role without a joint) or what the BVH's rest
+/// pose does not allow (legs together, or one above the other).
+pub fn fit(bvh: &Bvh, mapping: Mapping, body: &Skeleton) -> Result<Fit, Mismatch> {
+    let inputs = Inputs {
+        bvh,
+        mapping: &mapping,
+        body,
+        role_of: (0..bvh.joints.len()).map(|i| mapping.role_of(JointId(i as u16))).collect(),
+    };
     let reading = analyze::position_reading(bvh).reading;
-    let (rest_joints, _) = analyze::rest_points(bvh);
+    let (rest_file, _) = analyze::rest_points(bvh);
     let (up, _) = analyze::up_axis(bvh);
-    let n = bvh.joints.len();
-    let role_joint = |r: Role| mapping.get(r).ok_or_else(|| format!("no joint plays {}", r.body_joint()));
-    let body_at =
-        |r: Role| body.get(r.body_joint()).copied().ok_or_else(|| format!("the body has no {}", r.body_joint()));
+    let scene_from_bvh = axes(&inputs, &rest_file, up)?;
+    let rest: Vec<Vec3> = rest_file.iter().map(|p| scene_from_bvh.vector(*p)).collect();
+    let overall = overall_scale(&inputs, up);
+    let scale = lengths(&inputs, &rest, overall);
+    let offset: Vec<Vec3> =
+        bvh.joints.iter().zip(&scale).map(|(joint, k)| *k * scene_from_bvh.vector(joint.offset)).collect();
+    let bind = pose(&inputs, &offset)?;
+    let (root_scale, root_shift) = root_motion(&inputs, scene_from_bvh, &rest, reading, overall)?;
+    let bones = report(&inputs, &offset, &bind, overall);
+    Ok(Fit {
+        scene_from_bvh,
+        scale,
+        offset,
+        bind_rotation: bind.rotation,
+        bind_world: bind.world,
+        root_scale,
+        root_shift,
+        reading,
+        mapping,
+        bones,
+    })
+}
 
-    // Axes: the BVH's up becomes +Y, its left (right hip to left hip) +X.
-    let lhip = rest_joints[role_joint(Role::LeftUpperLeg)?.index()];
-    let rhip = rest_joints[role_joint(Role::RightUpperLeg)?.index()];
+/// Axes: the BVH's up becomes +Y, its left (right hip to left hip) +X.
+fn axes(inputs: &Inputs<'_>, rest_file: &[Vec3], up: SignedAxis) -> Result<AxisChange, Mismatch> {
+    let lhip = rest_file[inputs.joint(Role::LeftUpperLeg)?.index()];
+    let rhip = rest_file[inputs.joint(Role::RightUpperLeg)?.index()];
     let side = lhip - rhip;
     let left = SignedAxis::nearest(side - up.unit() * up.unit().dot(side))
-        .ok_or("expected the left and right legs apart in the BVH's rest pose, found them together")?;
+        .ok_or(Mismatch::new("the left and right legs apart in the BVH's rest pose", "them together"))?;
     if left.axis == up.axis {
-        return Err("expected the BVH's legs side by side, found them one above the other".into());
+        return Err(Mismatch::new("the BVH's legs side by side", "them one above the other"));
     }
-    let (x, y) = (left.unit(), up.unit());
-    let z = x.cross(y);
-    let scene_from_bvh = Quat::from_mat3(&Mat3::from_cols(x, y, z).transpose());
-    let rest: Vec<Vec3> = rest_joints.iter().map(|p| scene_from_bvh * *p).collect();
+    Ok(AxisChange::from_up_left(up.unit(), left.unit()))
+}
 
-    // Length coincidence: every joint between two role joints scales by the ratio of the
-    // body's distance to the BVH's; joints below the last role keep their chain's scale.
-    let overall = {
-        let bvh_height = analyze::rest_height(bvh, up);
-        let body_height = body.get("headTop").map_or(1.7, |p| p.y);
-        if bvh_height > 0.0 {
-            body_height / bvh_height
-        } else {
-            1.0
-        }
-    };
-    let role_of: Vec<Option<Role>> = (0..n).map(|i| mapping.role_of(JointId(i as u16))).collect();
+/// The body's height over the BVH's rest height: the scale of joints no role measures.
+fn overall_scale(inputs: &Inputs<'_>, up: SignedAxis) -> f32 {
+    let bvh_height = analyze::rest_height(inputs.bvh, up);
+    let body_height = inputs.body.get(crate::body::joint::BodyJoint::HeadTop).y;
+    if bvh_height > 0.0 {
+        body_height / bvh_height
+    } else {
+        1.0
+    }
+}
+
+/// Length coincidence: every joint between two role joints scales by the ratio of the
+/// body's distance to the BVH's; joints below the last role keep their chain's scale.
+fn lengths(inputs: &Inputs<'_>, rest: &[Vec3], overall: f32) -> Vec<f32> {
+    let (bvh, role_of) = (inputs.bvh, &inputs.role_of);
+    let n = bvh.joints.len();
     let nearest_role_above = |mut j: JointId| -> Option<JointId> {
         while let Some(p) = bvh.joint(j).parent {
             if role_of[p.index()].is_some() {
@@ -136,8 +184,8 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
     let mut scale = vec![overall; n];
     for (i, role) in role_of.iter().enumerate() {
         let (Some(role), Some(above)) = (role, nearest_role_above(JointId(i as u16))) else { continue };
-        let (Some(above_role), Ok(to)) = (role_of[above.index()], body_at(*role)) else { continue };
-        let Ok(from) = body_at(above_role) else { continue };
+        let Some(above_role) = role_of[above.index()] else { continue };
+        let (from, to) = (inputs.body_at(above_role), inputs.body_at(*role));
         let drive = rest[i].distance(rest[above.index()]);
         if drive > 1e-9 {
             let k = from.distance(to) / drive;
@@ -149,9 +197,8 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
         }
     }
     // Below a role with no role beneath (fingers, toe ends, the head's children) and along
-    // the spine above a branch: the parent's scale.
-    // Whether a joint has a role joint below it, in one pass from the leaves up (children
-    // come after their parents).
+    // the spine above a branch: the parent's scale. Whether a joint has a role joint below
+    // it, in one pass from the leaves up (children come after their parents).
     let mut role_below = vec![false; n];
     for i in (0..n).rev() {
         if let Some(p) = bvh.joints[i].parent {
@@ -165,20 +212,29 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
             }
         }
     }
-    let offset: Vec<Vec3> =
-        bvh.joints.iter().zip(&scale).map(|(joint, k)| *k * (scene_from_bvh * joint.offset)).collect();
+    scale
+}
 
-    // The role targets below each joint: per child, the nearest role joint in its subtree,
-    // the neck or head first (the spine leads, the arms hang off it).
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (i, joint) in bvh.joints.iter().enumerate() {
-        if let Some(p) = joint.parent {
-            children[p.index()].push(i);
-        }
-    }
-    let target_below = |c: usize| -> Option<usize> {
+/// The bind pose: per joint its world transform, its rotation in its parent's frame, and
+/// the angle the coincidence turned it by.
+struct Bind {
+    world: Vec<Transform>,
+    rotation: Vec<Quat>,
+    turned_deg: Vec<f32>,
+}
+
+/// Pose coincidence, from the root down: each joint turned so that its children's bones
+/// point at the body's joints (type II: one child; type I: the spine leads, a left-right
+/// pair fixes the twist).
+fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
+    let (bvh, role_of) = (inputs.bvh, &inputs.role_of);
+    let n = bvh.joints.len();
+    let children = bvh.children();
+    // The role target below a child: the nearest role joint in its subtree, the neck or
+    // head first (the spine leads, the arms hang off it).
+    let target_below = |c: JointId| -> Option<usize> {
         let mut best: Option<(u8, usize, usize)> = None;
-        let mut stack = vec![(c, 0usize)];
+        let mut stack = vec![(c.index(), 0usize)];
         while let Some((k, depth)) = stack.pop() {
             if let Some(role) = role_of[k] {
                 let rank = u8::from(!matches!(role, Role::Neck | Role::Head));
@@ -187,18 +243,14 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
                 }
                 continue;
             }
-            stack.extend(children[k].iter().map(|&g| (g, depth + 1)));
+            stack.extend(children[k].iter().map(|g| (g.index(), depth + 1)));
         }
         best.map(|b| b.2)
     };
-
-    // Pose coincidence, from the root down.
-    let hips = role_joint(Role::Hips)?;
-    let mut world: Vec<Transform> = vec![Transform::IDENTITY; n];
-    let mut bind_rotation = vec![Quat::IDENTITY; n];
-    let mut turned = vec![0.0f32; n];
+    let hips = inputs.joint(Role::Hips)?;
+    let mut bind = Bind { world: vec![Transform::IDENTITY; n], rotation: vec![Quat::IDENTITY; n], turned_deg: vec![0.0; n] };
     for i in 0..n {
-        let parent = bvh.joints[i].parent.map(|p| world[p.index()]);
+        let parent = bvh.joints[i].parent.map(|p| bind.world[p.index()]);
         let position = match parent {
             Some(p) => p.translation + p.rotation * offset[i],
             None => {
@@ -209,7 +261,7 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
                     path += offset[j.index()];
                     j = p;
                 }
-                body_at(Role::Hips)? - if j.index() == i { path } else { Vec3::ZERO }
+                inputs.body_at(Role::Hips) - if j.index() == i { path } else { Vec3::ZERO }
             }
         };
         let parent_rotation = parent.map_or(Quat::IDENTITY, |p| p.rotation);
@@ -219,7 +271,7 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
         for &c in &children[i] {
             let Some(t) = target_below(c) else { continue };
             let Some(role) = role_of[t] else { continue };
-            let Ok(goal) = body_at(role) else { continue };
+            let goal = inputs.body_at(role);
             let mut rest_vector = Vec3::ZERO;
             let mut k = t;
             while k != i {
@@ -232,8 +284,6 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
             [] => Quat::IDENTITY,
             [(a, b, _)] => arc(*a, *b),
             many => {
-                // Type I joints: the spine (or the first target) leads; a left-right pair fixes
-                // the twist.
                 let main = many.iter().find(|p| matches!(p.2, Role::Neck | Role::Head)).unwrap_or(&many[0]);
                 let lefts: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| p.2.is_left()).collect();
                 let rights: Vec<&(Vec3, Vec3, Role)> = many.iter().filter(|p| p.2.is_right()).collect();
@@ -243,84 +293,70 @@ pub fn fit(bvh: &Bvh, mapping: Mapping, body: &BTreeMap<&str, Vec3>) -> Result<F
                 }
             }
         };
-        turned[i] = correction.angle_between(Quat::IDENTITY).to_degrees();
+        bind.turned_deg[i] = correction.angle_between(Quat::IDENTITY).to_degrees();
         let rotation = (correction * parent_rotation).normalize();
-        bind_rotation[i] = (parent_rotation.inverse() * rotation).normalize();
-        world[i] = Transform { translation: position, rotation };
+        bind.rotation[i] = (parent_rotation.inverse() * rotation).normalize();
+        bind.world[i] = Transform { translation: position, rotation };
     }
-
-    // Root motion: scaled like the legs, recentred on the first frame, with the lowest joint
-    // of the first frame on the body's lowest joint height.
-    let root = bvh.roots().next().ok_or("the BVH has no root")?;
-    // Hip to ankle, vertically: the legs' own scale, so a planted foot stays planted.
-    let root_scale = {
-        let ankles = [Role::LeftFoot, Role::RightFoot];
-        let mut body_leg = 0.0;
-        let mut bvh_leg = 0.0;
-        for foot in ankles {
-            body_leg += body_at(Role::Hips)?.y - body_at(foot)?.y;
-            bvh_leg += rest[hips.index()].y - rest[role_joint(foot)?.index()].y;
-        }
-        if bvh_leg > 1e-9 && body_leg > 0.0 {
-            body_leg / bvh_leg
-        } else {
-            overall
-        }
-    };
-    let root_shift = match bvh.motion.frame(0) {
-        Some(frame) => {
-            let mut first = Vec::new();
-            pose::world_transforms(bvh, Some(frame), reading, &mut first);
-            let lowest = first.iter().map(|t| (scene_from_bvh * t.translation).y).fold(f32::INFINITY, f32::min);
-            let root_first =
-                scene_from_bvh * pose::local_translation(bvh.joint(root), root_values(bvh, root, frame), reading);
-            let body_lowest = body.values().map(|p| p.y).fold(f32::INFINITY, f32::min);
-            let root_height_above_lowest = root_first.y - lowest;
-            Vec3::new(
-                -root_scale * root_first.x,
-                body_lowest + root_scale * root_height_above_lowest - root_scale * root_first.y,
-                -root_scale * root_first.z,
-            )
-        }
-        None => Vec3::ZERO,
-    };
-
-    let bones = (0..n)
-        .map(|i| {
-            let role = role_of[i];
-            let drive = bvh.joints[i].offset.length() * overall;
-            BoneReport {
-                joint: bvh.joints[i].name.clone(),
-                role,
-                drive_length_m: drive,
-                body_length_m: offset[i].length(),
-                turned_deg: bvh.joints[i].parent.map_or(turned[i], |p| turned[p.index()]),
-                residual_m: role.and_then(|r| body_at(r).ok()).map(|b| b.distance(world[i].translation)),
-            }
-        })
-        .collect();
-    Ok(Fit {
-        scene_from_bvh,
-        scale,
-        offset,
-        bind_rotation,
-        bind_world: world,
-        root_scale,
-        root_shift,
-        reading,
-        mapping,
-        bones,
-    })
+    Ok(bind)
 }
 
-fn root_values<'a>(bvh: &Bvh, root: JointId, frame: &'a [f32]) -> &'a [f32] {
-    let j = bvh.joint(root);
-    frame.get(j.first_channel..j.first_channel + j.channels.len()).unwrap_or(&[])
+/// Root motion: scaled like the legs (hip to ankle, vertically, so a planted foot stays
+/// planted), recentred on the first frame, with the lowest joint of the first frame on the
+/// body's lowest joint height. Returns the scale and the shift.
+fn root_motion(
+    inputs: &Inputs<'_>,
+    scene_from_bvh: AxisChange,
+    rest: &[Vec3],
+    reading: PositionReading,
+    overall: f32,
+) -> Result<(f32, Vec3), Mismatch> {
+    let bvh = inputs.bvh;
+    let root = bvh.roots().next().ok_or(Mismatch::new("a ROOT in the BVH", "none"))?;
+    let hips = inputs.joint(Role::Hips)?;
+    let mut body_leg = 0.0;
+    let mut bvh_leg = 0.0;
+    for foot in [Role::LeftFoot, Role::RightFoot] {
+        body_leg += inputs.body_at(Role::Hips).y - inputs.body_at(foot).y;
+        bvh_leg += rest[hips.index()].y - rest[inputs.joint(foot)?.index()].y;
+    }
+    let root_scale = if bvh_leg > 1e-9 && body_leg > 0.0 { body_leg / bvh_leg } else { overall };
+    let Some(frame) = bvh.motion.frame(0) else { return Ok((root_scale, Vec3::ZERO)) };
+    let mut first = Vec::new();
+    pose::world_transforms(bvh, Some(frame), reading, &mut first);
+    let lowest = first.iter().map(|t| scene_from_bvh.vector(t.translation).y).fold(f32::INFINITY, f32::min);
+    let root_joint = bvh.joint(root);
+    let root_first = scene_from_bvh.vector(pose::local_translation(root_joint, root_joint.values(frame), reading));
+    let root_height_above_lowest = root_first.y - lowest;
+    let shift = Vec3::new(
+        -root_scale * root_first.x,
+        inputs.body.lowest_y() + root_scale * root_height_above_lowest - root_scale * root_first.y,
+        -root_scale * root_first.z,
+    );
+    Ok((root_scale, shift))
+}
+
+/// A line per joint: drive and body lengths, the angle turned, the residual.
+fn report(inputs: &Inputs<'_>, offset: &[Vec3], bind: &Bind, overall: f32) -> Vec<BoneReport> {
+    let joints = &inputs.bvh.joints;
+    (0..joints.len())
+        .map(|i| {
+            let role = inputs.role_of[i];
+            BoneReport {
+                joint: joints[i].name.clone(),
+                role,
+                drive_length_m: joints[i].offset.length() * overall,
+                body_length_m: offset[i].length(),
+                turned_deg: joints[i].parent.map_or(bind.turned_deg[i], |p| bind.turned_deg[p.index()]),
+                residual_m: role.map(|r| inputs.body_at(r).distance(bind.world[i].translation)),
+            }
+        })
+        .collect()
 }
 
 impl Fit {
     /// The root's scene translation for its local (file) translation.
     pub fn root_translation(&self, local_file: Vec3) -> Vec3 {
-        self.root_scale * (self.scene_from_bvh * local_file) + self.root_shift
+        self.root_scale * self.scene_from_bvh.vector(local_file) + self.root_shift
     }
 }

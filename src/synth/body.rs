@@ -13,7 +13,8 @@ use std::collections::HashMap;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::body::measure::{Pose, JOINTS};
+use crate::body::joint::{BodyJoint, Side, Skeleton};
+use crate::body::measure::Pose;
 
 /// What the generator is told.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,8 +59,8 @@ pub struct Body {
     pub positions: Vec<Vec3>,
     /// Triangles, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
-    /// Joints with the measurement's names, in `measure::JOINTS` order.
-    pub joints: Vec<(&'static str, Vec3)>,
+    /// Where the generator put each joint.
+    pub joints: Skeleton,
 }
 
 /// A solid piece: a rounded cone between two points, or a lofted elliptic torso.
@@ -118,7 +119,7 @@ fn ellipse(girth: f32, depth_ratio: f32) -> Vec2 {
 struct Design {
     solids: Vec<Solid>,
     blend: f32,
-    joints: Vec<(&'static str, Vec3)>,
+    joints: Skeleton,
     min: Vec3,
     max: Vec3,
 }
@@ -187,9 +188,10 @@ fn design(p: &Params) -> Design {
     solids.push(Solid::Ellipsoid { centre: head_c, radii: Vec3::new(0.058 * h, 0.065 * h, 0.066 * h) });
 
     // Legs, feet.
-    let mut joints: HashMap<&'static str, Vec3> = HashMap::new();
-    for (side, sign) in [("left", 1.0f32), ("right", -1.0f32)] {
-        let name = |j: &str| JOINTS.iter().map(|(n, _)| *n).find(|n| *n == format!("{side}{j}")).unwrap_or("hips");
+    let mut joints = Skeleton::default();
+    for side in Side::BOTH {
+        let sign = side.sign();
+        let (leg, arm) = (BodyJoint::leg(side), BodyJoint::arm(side));
         let x = sign * leg_x;
         let hip_j = Vec3::new(x, hip_y, 0.0);
         let knee = Vec3::new(x, knee_y, 0.0);
@@ -203,11 +205,11 @@ fn design(p: &Params) -> Design {
         solids.push(Solid::Limb { a: ankle, b: heel + Vec3::Z * 0.01 * h, ra: 0.017 * h, rb: foot_r });
         solids.push(Solid::Limb { a: heel, b: toe, ra: foot_r, rb: foot_r * 0.8 });
         let (z_heel, z_tip) = (heel.z - foot_r, toe.z + foot_r * 0.8);
-        joints.insert(name("UpperLeg"), hip_j);
-        joints.insert(name("LowerLeg"), knee);
-        joints.insert(name("Foot"), ankle);
-        joints.insert(name("Toes"), Vec3::new(x, 0.02 * h, z_heel + 0.74 * (z_tip - z_heel)));
-        joints.insert(name("ToeTip"), Vec3::new(x, toe.y, z_tip));
+        joints.set(leg.upper_leg, hip_j);
+        joints.set(leg.lower_leg, knee);
+        joints.set(leg.foot, ankle);
+        joints.set(leg.toes, Vec3::new(x, 0.02 * h, z_heel + 0.74 * (z_tip - z_heel)));
+        joints.set(leg.tip, Vec3::new(x, toe.y, z_tip));
 
         // Arms: from the shoulder joint, inside the torso's side, out along the pose's angle.
         let angle = match p.pose {
@@ -227,19 +229,18 @@ fn design(p: &Params) -> Design {
         solids.push(Solid::Limb { a: shoulder, b: elbow, ra: 0.034 * h, rb: 0.024 * h });
         solids.push(Solid::Limb { a: elbow, b: wrist, ra: 0.024 * h, rb: 0.017 * h });
         solids.push(Solid::Limb { a: wrist, b: tip - dir * hand_r, ra: 0.018 * h, rb: hand_r });
-        joints.insert(name("Shoulder"), Vec3::new(sign * 0.016 * h, neck_y - 0.04 * h, 0.0));
-        joints.insert(name("UpperArm"), shoulder);
-        joints.insert(name("LowerArm"), elbow);
-        joints.insert(name("Hand"), wrist);
-        joints.insert(name("HandTip"), tip);
+        joints.set(arm.shoulder, Vec3::new(sign * 0.016 * h, neck_y - 0.04 * h, 0.0));
+        joints.set(arm.upper_arm, shoulder);
+        joints.set(arm.lower_arm, elbow);
+        joints.set(arm.hand, wrist);
+        joints.set(arm.tip, tip);
     }
-    joints.insert("hips", Vec3::new(0.0, hips_y, 0.0));
-    joints.insert("spine", Vec3::new(0.0, hips_y + 0.35 * (neck_base - hips_y), 0.0));
-    joints.insert("chest", Vec3::new(0.0, hips_y + 0.70 * (neck_base - hips_y), 0.0));
-    joints.insert("neck", Vec3::new(0.0, neck_base, 0.0));
-    joints.insert("head", Vec3::new(0.0, neck_y + 0.05 * h, 0.0));
-    joints.insert("headTop", Vec3::new(0.0, head_top, 0.0));
-    let joints = JOINTS.iter().map(|(n, _)| (*n, joints.get(n).copied().unwrap_or(Vec3::ZERO))).collect();
+    joints.set(BodyJoint::Hips, Vec3::new(0.0, hips_y, 0.0));
+    joints.set(BodyJoint::Spine, Vec3::new(0.0, hips_y + 0.35 * (neck_base - hips_y), 0.0));
+    joints.set(BodyJoint::Chest, Vec3::new(0.0, hips_y + 0.70 * (neck_base - hips_y), 0.0));
+    joints.set(BodyJoint::Neck, Vec3::new(0.0, neck_base, 0.0));
+    joints.set(BodyJoint::Head, Vec3::new(0.0, neck_y + 0.05 * h, 0.0));
+    joints.set(BodyJoint::HeadTop, Vec3::new(0.0, head_top, 0.0));
     let span = p.arm_length * h + chest.x + 0.05 * h;
     Design {
         solids,
@@ -293,7 +294,7 @@ fn polygonise(d: &Design, cell: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let half = Design {
         solids: d.solids.clone(),
         blend: d.blend,
-        joints: Vec::new(),
+        joints: Skeleton::default(),
         min: Vec3::new(0.0, d.min.y, d.min.z),
         max: d.max,
     };
@@ -434,7 +435,7 @@ pub fn sample_params() -> Params {
 /// The joint file written beside a generated OBJ in scene space (metres, +Y up, +Z front).
 pub fn joints_json(body: &Body) -> String {
     let joints: serde_json::Map<String, serde_json::Value> =
-        body.joints.iter().map(|(n, p)| ((*n).to_owned(), serde_json::json!(p.to_array()))).collect();
+        body.joints.iter().map(|(n, p)| (n.name().to_owned(), serde_json::json!(p.to_array()))).collect();
     let doc = serde_json::json!({ "units": "m", "up": "+y", "front": "+z", "joints": joints });
     serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
 }

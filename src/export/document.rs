@@ -1,0 +1,294 @@
+//! The `gltf_json::Root` of an asset, assembled with `Root::push`: each skinned mesh
+//! (attributes, indices, material) on a node of its own at the scene root, the joint nodes in
+//! the bind pose, one skin that every mesh shares, and the animation.
+
+use glam::Vec3;
+use gltf_json as json;
+use json::accessor::{ComponentType as C, Type as T};
+use json::buffer::Target;
+use json::validation::{Checked::Valid, USize64};
+use json::Index;
+
+use super::buffers::BinBuilder;
+use super::{Asset, SkinnedMesh};
+use crate::error::{Error, Mismatch, Result};
+
+fn accessor(
+    view: Index<json::buffer::View>,
+    count: usize,
+    component: C,
+    type_: T,
+    min_max: Option<(serde_json::Value, serde_json::Value)>,
+) -> json::Accessor {
+    let (min, max) = min_max.map_or((None, None), |(a, b)| (Some(a), Some(b)));
+    json::Accessor {
+        buffer_view: Some(view),
+        byte_offset: None,
+        count: USize64::from(count),
+        component_type: Valid(json::accessor::GenericComponentType(component)),
+        extensions: None,
+        extras: Default::default(),
+        type_: Valid(type_),
+        min,
+        max,
+        name: None,
+        normalized: false,
+        sparse: None,
+    }
+}
+
+/// The binary chunk's size, estimated from the asset so that it is reserved once.
+fn estimate_bytes(asset: &Asset) -> usize {
+    let keys: usize = asset
+        .clip
+        .tracks
+        .iter()
+        .map(|t| t.rotations.len() * 16 + t.translations.as_ref().map_or(0, |v| v.len() * 12))
+        .sum();
+    let meshes: usize = asset
+        .meshes
+        .iter()
+        .map(|m| {
+            m.positions.len() * (12 + 12 + 8 * usize::from(!m.uvs.is_empty()) + 8 + 16)
+                + m.triangles.len() * 12
+                + m.texture.as_ref().map_or(0, |t| t.bytes.len())
+        })
+        .sum();
+    meshes + asset.joints.len() * 64 + asset.clip.times_secs.len() * 4 + keys + 64 * 16
+}
+
+/// Assembles the document and its binary chunk.
+///
+/// # Errors
+/// [`Error::Check`] when gltf-json's validation finds the document invalid (a fault of the
+/// crate, never of the input).
+pub fn document(asset: &Asset, bin_uri: Option<String>, path: &std::path::Path) -> Result<(json::Root, Vec<u8>)> {
+    let mut root = json::Root {
+        asset: json::Asset {
+            generator: Some(format!("bvh2gltf {}", env!("CARGO_PKG_VERSION"))),
+            version: "2.0".into(),
+            copyright: None,
+            extensions: None,
+            extras: Default::default(),
+            min_version: None,
+        },
+        ..Default::default()
+    };
+    let buffer = root.push(json::Buffer {
+        byte_length: USize64(0),
+        name: None,
+        uri: bin_uri,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let mut bin = BinBuilder::with_capacity(buffer, estimate_bytes(asset));
+    let wide_joints = asset.joints.len() > 256;
+    let mesh_nodes: Vec<Index<json::Node>> = asset
+        .meshes
+        .iter()
+        .map(|m| {
+            let mesh = push_mesh(&mut root, &mut bin, m, wide_joints);
+            root.push(json::Node { mesh: Some(mesh), name: Some(m.name.clone()), ..Default::default() })
+        })
+        .collect();
+    let (joint_nodes, roots) = push_skeleton(&mut root, &mut bin, asset, &mesh_nodes);
+    push_animation(&mut root, &mut bin, asset, &joint_nodes);
+    let mut nodes = mesh_nodes;
+    nodes.extend(roots);
+    let scene = root.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes });
+    root.scene = Some(scene);
+    let bytes = bin.finish(&mut root);
+
+    let mut first_problem = None;
+    json::validation::Validate::validate(&root, &root, json::Path::new, &mut |at, error| {
+        first_problem.get_or_insert_with(|| format!("{}: {error}", at()));
+    });
+    if let Some(problem) = first_problem {
+        return Err(Error::Check { path: path.into(), problem: Mismatch::new("a valid glTF document", problem) });
+    }
+    Ok((root, bytes))
+}
+
+/// One skinned mesh: its attributes, indices and material.
+fn push_mesh(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh, wide_joints: bool) -> Index<json::Mesh> {
+    let (pmin, pmax) = m
+        .positions
+        .iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let pos_view = bin.floats(root, m.positions.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
+    let pos = root.push(accessor(
+        pos_view,
+        m.positions.len(),
+        C::F32,
+        T::Vec3,
+        Some((serde_json::json!(pmin.to_array()), serde_json::json!(pmax.to_array()))),
+    ));
+    let nrm_view = bin.floats(root, m.normals.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
+    let nrm = root.push(accessor(nrm_view, m.normals.len(), C::F32, T::Vec3, None));
+    let mut attributes = std::collections::BTreeMap::new();
+    attributes.insert(Valid(json::mesh::Semantic::Positions), pos);
+    attributes.insert(Valid(json::mesh::Semantic::Normals), nrm);
+    if !m.uvs.is_empty() {
+        // glTF's V runs down the image; OBJ's up.
+        let view = bin.floats(root, m.uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]), Some(Target::ArrayBuffer));
+        let a = root.push(accessor(view, m.uvs.len(), C::F32, T::Vec2, None));
+        attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a);
+    }
+    let joints = m.influences.iter().flat_map(|i| i.joints());
+    let joint_bytes: Vec<u8> =
+        if wide_joints { joints.flat_map(|j| j.to_le_bytes()).collect() } else { joints.map(|j| j as u8).collect() };
+    let j_view = bin.view(root, joint_bytes, Some(Target::ArrayBuffer), None);
+    let j_acc = root.push(accessor(j_view, m.influences.len(), if wide_joints { C::U16 } else { C::U8 }, T::Vec4, None));
+    attributes.insert(Valid(json::mesh::Semantic::Joints(0)), j_acc);
+    let w_view = bin.floats(root, m.influences.iter().flat_map(|i| i.weights()), Some(Target::ArrayBuffer));
+    let w_acc = root.push(accessor(w_view, m.influences.len(), C::F32, T::Vec4, None));
+    attributes.insert(Valid(json::mesh::Semantic::Weights(0)), w_acc);
+    let indices: Vec<u8> = m.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
+    let i_view = bin.view(root, indices, Some(Target::ElementArrayBuffer), None);
+    let i_acc = root.push(accessor(i_view, m.triangles.len() * 3, C::U32, T::Scalar, None));
+    let material = m.texture.as_ref().map(|t| push_material(root, bin, t));
+    root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: Some(m.name.clone()),
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: Default::default(),
+            indices: Some(i_acc),
+            material,
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+    })
+}
+
+/// A material whose base colour is the embedded image.
+fn push_material(root: &mut json::Root, bin: &mut BinBuilder, texture: &super::Texture) -> Index<json::Material> {
+    let view = bin.view(root, texture.bytes.clone(), None, None);
+    let image = root.push(json::Image {
+        buffer_view: Some(view),
+        mime_type: Some(json::image::MimeType(texture.mime_type.to_owned())),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let texture =
+        root.push(json::Texture { name: None, sampler: None, source: image, extensions: None, extras: Default::default() });
+    root.push(json::Material {
+        pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+            base_color_texture: Some(json::texture::Info {
+                index: texture,
+                tex_coord: 0,
+                extensions: None,
+                extras: Default::default(),
+            }),
+            metallic_factor: json::material::StrengthFactor(0.0),
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+}
+
+/// The joint nodes in the bind pose and the one skin every mesh node uses. Returns the joint
+/// nodes (in joint order) and the root joints' nodes.
+fn push_skeleton(
+    root: &mut json::Root,
+    bin: &mut BinBuilder,
+    asset: &Asset,
+    mesh_nodes: &[Index<json::Node>],
+) -> (Vec<Index<json::Node>>, Vec<Index<json::Node>>) {
+    let joint_nodes: Vec<Index<json::Node>> = asset
+        .joints
+        .iter()
+        .map(|j| {
+            root.push(json::Node {
+                name: Some(j.name.clone()),
+                translation: Some(j.translation.to_array()),
+                rotation: Some(json::scene::UnitQuaternion(j.rotation.normalize().to_array())),
+                ..Default::default()
+            })
+        })
+        .collect();
+    for (k, j) in asset.joints.iter().enumerate() {
+        if let Some(p) = j.parent {
+            let child = joint_nodes[k];
+            let node = &mut root.nodes[joint_nodes[p].value()];
+            node.children.get_or_insert_with(Vec::new).push(child);
+        }
+    }
+    let ibm_view = bin.floats(root, asset.joints.iter().flat_map(|j| j.joint_from_model.to_cols_array()), None);
+    let ibm_acc = root.push(accessor(ibm_view, asset.joints.len(), C::F32, T::Mat4, None));
+    let roots: Vec<Index<json::Node>> =
+        asset.joints.iter().zip(&joint_nodes).filter(|(j, _)| j.parent.is_none()).map(|(_, n)| *n).collect();
+    let skin = root.push(json::Skin {
+        extensions: None,
+        extras: Default::default(),
+        inverse_bind_matrices: Some(ibm_acc),
+        joints: joint_nodes.clone(),
+        name: None,
+        skeleton: roots.first().copied(),
+    });
+    for node in mesh_nodes {
+        root.nodes[node.value()].skin = Some(skin);
+    }
+    (joint_nodes, roots)
+}
+
+/// The animation: one LINEAR sampler per channel, all on one time accessor.
+fn push_animation(root: &mut json::Root, bin: &mut BinBuilder, asset: &Asset, joint_nodes: &[Index<json::Node>]) {
+    let times = &asset.clip.times_secs;
+    let t_view = bin.floats(root, times.iter().copied(), None);
+    let t_min = times.first().copied().unwrap_or(0.0);
+    let t_max = times.last().copied().unwrap_or(0.0);
+    let input = root.push(accessor(
+        t_view,
+        times.len(),
+        C::F32,
+        T::Scalar,
+        Some((serde_json::json!([t_min]), serde_json::json!([t_max]))),
+    ));
+    let mut samplers = Vec::new();
+    let mut channels = Vec::new();
+    for (k, track) in asset.clip.tracks.iter().enumerate() {
+        let mut add = |root: &mut json::Root, bin: &mut BinBuilder, values: Vec<f32>, type_, count, path| {
+            let view = bin.floats(root, values.into_iter(), None);
+            let output = root.push(accessor(view, count, C::F32, type_, None));
+            samplers.push(json::animation::Sampler {
+                extensions: None,
+                extras: Default::default(),
+                input,
+                interpolation: Valid(json::animation::Interpolation::Linear),
+                output,
+            });
+            channels.push(json::animation::Channel {
+                sampler: Index::new(samplers.len() as u32 - 1),
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: Default::default(),
+                    node: joint_nodes[k],
+                    path: Valid(path),
+                },
+                extensions: None,
+                extras: Default::default(),
+            });
+        };
+        let r: Vec<f32> = track.rotations.iter().flat_map(|q| q.to_array()).collect();
+        add(root, bin, r, T::Vec4, track.rotations.len(), json::animation::Property::Rotation);
+        if let Some(t) = &track.translations {
+            let values: Vec<f32> = t.iter().flat_map(|v| v.to_array()).collect();
+            add(root, bin, values, T::Vec3, t.len(), json::animation::Property::Translation);
+        }
+    }
+    if !times.is_empty() {
+        root.push(json::Animation {
+            extensions: None,
+            extras: Default::default(),
+            channels,
+            name: Some(asset.clip_name.clone()),
+            samplers,
+        });
+    }
+}
