@@ -127,9 +127,8 @@ pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) 
         fit::fit(&bvh, mapping, &body.skeleton).map_err(fit_error)
     })?;
     let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
-    let weights = stages.run("weight", || {
-        skin::compute(options.weights, &bvh, &fit, &scene, &body.parts, body.stature_m)
-    });
+    let weights =
+        stages.run("weight", || skin::compute(options.weights, &bvh, &fit, &scene, &body.parts, body.stature_m));
     let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
@@ -237,4 +236,3 @@ fn same_file(a: &Path, b: &Path) -> bool {
         _ => false,
     }
 }
-

@@ -245,4 +245,3 @@ impl ParseErrorKind {
         ParseErrorKind::Expected { expected: expected.into(), found: found.into() }
     }
 }
-

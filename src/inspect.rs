@@ -124,11 +124,7 @@ pub struct Summary {
 ///
 /// # Errors
 /// A [`Mismatch`] when a selected frame is past the end of the motion.
-pub fn summarize(
-    bvh: &Bvh,
-    frames: &FrameSelection,
-    reading: Option<PositionReading>,
-) -> Result<Summary, Mismatch> {
+pub fn summarize(bvh: &Bvh, frames: &FrameSelection, reading: Option<PositionReading>) -> Result<Summary, Mismatch> {
     let (up, up_evidence) = analyze::up_axis(bvh);
     let mut position_reading = analyze::position_reading(bvh);
     if let Some(r) = reading {

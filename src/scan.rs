@@ -128,6 +128,8 @@ pub fn survey(path: &Path, given: Given) -> Result<(Body, Survey)> {
 ///
 /// # Errors
 /// As [`survey`].
+// Long: orientation, measurement and the report of every piece, in the order `measure`
+// prints them.
 pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, Survey)> {
     let body_error = |problem: Mismatch| Error::Body { path: path.into(), problem };
     let comps = find_components(mesh);

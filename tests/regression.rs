@@ -70,9 +70,7 @@ fn fingerprint(path: &Path) -> BTreeMap<String, Value> {
             let r = ch.reader(get);
             times.extend(r.read_inputs().unwrap().map(f64::from));
             match r.read_outputs().unwrap() {
-                gltf::animation::util::ReadOutputs::Translations(t) => {
-                    values.extend(t.flat_map(|v| v.map(f64::from)))
-                }
+                gltf::animation::util::ReadOutputs::Translations(t) => values.extend(t.flat_map(|v| v.map(f64::from))),
                 gltf::animation::util::ReadOutputs::Rotations(q) => {
                     values.extend(q.into_f32().flat_map(|v| v.map(f64::from)))
                 }
@@ -111,8 +109,7 @@ fn sample_conversion_gives_the_recorded_values() {
         std::fs::write(&recorded, serde_json::to_string(&got).unwrap()).unwrap();
         println!("BLESSED {}", recorded.display());
     }
-    let want: BTreeMap<String, Value> =
-        serde_json::from_str(&std::fs::read_to_string(&recorded).unwrap()).unwrap();
+    let want: BTreeMap<String, Value> = serde_json::from_str(&std::fs::read_to_string(&recorded).unwrap()).unwrap();
     assert_eq!(want.keys().collect::<Vec<_>>(), got.keys().collect::<Vec<_>>(), "the file's arrays");
     for (name, w) in &want {
         compare(name, w, &got[name]);

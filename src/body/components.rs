@@ -50,6 +50,7 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// Welds coincident vertices and finds the connected pieces.
+// Long: weld, union-find and the per-piece summary share the same index tables.
 pub fn find_components(mesh: &BodyMesh) -> Components {
     let n = mesh.positions.len();
     // Sorting by position (then index) puts coincident vertices side by side; each takes the

@@ -220,9 +220,13 @@ impl BodyJoint {
     pub fn leg(side: Side) -> LegJoints {
         use BodyJoint::*;
         match side {
-            Side::Left => {
-                LegJoints { upper_leg: LeftUpperLeg, lower_leg: LeftLowerLeg, foot: LeftFoot, toes: LeftToes, tip: LeftToeTip }
-            }
+            Side::Left => LegJoints {
+                upper_leg: LeftUpperLeg,
+                lower_leg: LeftLowerLeg,
+                foot: LeftFoot,
+                toes: LeftToes,
+                tip: LeftToeTip,
+            },
             Side::Right => LegJoints {
                 upper_leg: RightUpperLeg,
                 lower_leg: RightLowerLeg,

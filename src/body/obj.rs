@@ -114,6 +114,8 @@ impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
 }
 
 /// Builds the mesh from what `tobj` read and the file's `v` lines.
+// Long: one pass over tobj's models that keeps the file's vertex order, its groups, UVs
+// and normals together; the steps share the sorted position table.
 fn assemble(
     models: Vec<tobj::Model>,
     materials: std::result::Result<Vec<tobj::Material>, tobj::LoadError>,

@@ -218,7 +218,9 @@ fn read_animation<'a>(
         let times: Vec<f32> = r.read_inputs().ok_or_else(|| bad(path, "animation key times", "none"))?.collect();
         duration_secs = duration_secs.max(times.last().copied().unwrap_or(0.0));
         let values = match r.read_outputs().ok_or_else(|| bad(path, "animation key values", "none"))? {
-            gltf::animation::util::ReadOutputs::Translations(t) => Values::Translation(t.map(Vec3::from_array).collect()),
+            gltf::animation::util::ReadOutputs::Translations(t) => {
+                Values::Translation(t.map(Vec3::from_array).collect())
+            }
             gltf::animation::util::ReadOutputs::Rotations(q) => {
                 Values::Rotation(q.into_f32().map(Quat::from_array).collect())
             }
@@ -349,7 +351,11 @@ impl Model {
                         .iter()
                         .map(|w| (w.iter().sum::<f32>() - 1.0).abs())
                         .fold(0.0, f32::max),
-                    bind_pose_error_m: rest.iter().zip(&prim.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max),
+                    bind_pose_error_m: rest
+                        .iter()
+                        .zip(&prim.positions)
+                        .map(|(a, b)| a.distance(*b))
+                        .fold(0.0, f32::max),
                     finite_and_invertible: inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12)
                         && prim.positions.iter().all(|p| p.is_finite()),
                 }
@@ -392,7 +398,10 @@ impl FileReport {
                     format!("an error of {:.1e} in {}", p.max_weight_sum_error, p.name),
                 ))
             } else if !p.finite_and_invertible {
-                Some(Mismatch::new("finite values and invertible inverse bind matrices", format!("others in {}", p.name)))
+                Some(Mismatch::new(
+                    "finite values and invertible inverse bind matrices",
+                    format!("others in {}", p.name),
+                ))
             } else if p.bind_pose_error_m > TOLERANCE_M {
                 Some(Mismatch::new(
                     format!("the bind pose to reproduce the mesh within {:.1} mm", TOLERANCE_M * 1e3),

@@ -138,7 +138,8 @@ fn push_mesh(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh, wide_
     let joint_bytes: Vec<u8> =
         if wide_joints { joints.flat_map(|j| j.to_le_bytes()).collect() } else { joints.map(|j| j as u8).collect() };
     let j_view = bin.view(root, joint_bytes, Some(Target::ArrayBuffer), None);
-    let j_acc = root.push(accessor(j_view, m.influences.len(), if wide_joints { C::U16 } else { C::U8 }, T::Vec4, None));
+    let j_acc =
+        root.push(accessor(j_view, m.influences.len(), if wide_joints { C::U16 } else { C::U8 }, T::Vec4, None));
     attributes.insert(Valid(json::mesh::Semantic::Joints(0)), j_acc);
     let w_view = bin.floats(root, m.influences.iter().flat_map(|i| i.weights()), Some(Target::ArrayBuffer));
     let w_acc = root.push(accessor(w_view, m.influences.len(), C::F32, T::Vec4, None));
@@ -175,8 +176,13 @@ fn push_material(root: &mut json::Root, bin: &mut BinBuilder, texture: &super::T
         extensions: None,
         extras: Default::default(),
     });
-    let texture =
-        root.push(json::Texture { name: None, sampler: None, source: image, extensions: None, extras: Default::default() });
+    let texture = root.push(json::Texture {
+        name: None,
+        sampler: None,
+        source: image,
+        extensions: None,
+        extras: Default::default(),
+    });
     root.push(json::Material {
         pbr_metallic_roughness: json::material::PbrMetallicRoughness {
             base_color_texture: Some(json::texture::Info {

@@ -65,7 +65,13 @@ pub fn split_vertices(mesh: &BodyMesh) -> (Vec<Corner>, Vec<[u32; 3]>) {
 
 /// The file's normals where it has them (in scene axes), else area-weighted normals of the
 /// welded surface.
-fn normals(mesh: &BodyMesh, frame: &Frame, vertices: &[Corner], positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+fn normals(
+    mesh: &BodyMesh,
+    frame: &Frame,
+    vertices: &[Corner],
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+) -> Vec<Vec3> {
     if !mesh.normals.is_empty() {
         return vertices
             .iter()

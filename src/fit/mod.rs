@@ -248,7 +248,8 @@ fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
         best.map(|b| b.2)
     };
     let hips = inputs.joint(Role::Hips)?;
-    let mut bind = Bind { world: vec![Transform::IDENTITY; n], rotation: vec![Quat::IDENTITY; n], turned_deg: vec![0.0; n] };
+    let mut bind =
+        Bind { world: vec![Transform::IDENTITY; n], rotation: vec![Quat::IDENTITY; n], turned_deg: vec![0.0; n] };
     for i in 0..n {
         let parent = bvh.joints[i].parent.map(|p| bind.world[p.index()]);
         let position = match parent {

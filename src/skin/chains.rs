@@ -51,7 +51,9 @@ impl Chains {
             limb([Role::RightUpperLeg, Role::RightLowerLeg, Role::RightFoot, Role::RightToes]),
         ];
         let mut spine: Chain = Vec::new();
-        if let (Some(hips), Some(top)) = (fit.mapping.get(Role::Hips), fit.mapping.get(Role::Neck).or(fit.mapping.get(Role::Head))) {
+        if let (Some(hips), Some(top)) =
+            (fit.mapping.get(Role::Hips), fit.mapping.get(Role::Neck).or(fit.mapping.get(Role::Head)))
+        {
             let mut j = top;
             loop {
                 spine.push((j, at(j)));

@@ -124,6 +124,7 @@ struct Design {
     max: Vec3,
 }
 
+// Long: a list of solids and joints in anatomical order, read top to bottom like a drawing.
 fn design(p: &Params) -> Design {
     let h = p.stature_m;
     let crotch = p.inseam * h;

@@ -1,0 +1,257 @@
+//! Joint placement: each joint at the centre of a contour at its anthropometric position,
+//! from what the slicing found: horizontal leg and trunk sections, sections across each
+//! arm's own axis for the arms; and the measurements taken from the placed joints.
+
+use std::collections::BTreeMap;
+
+use glam::{Vec2, Vec3};
+
+use super::{fraction, none_found, to_3d, Found, Measurements, Part};
+use crate::body::joint::{BodyJoint, Side, Skeleton};
+use crate::body::slice::{self, Contour, Plane};
+use crate::error::Mismatch;
+
+/// Hip, knee, ankle, ball and toe tip of each leg, from horizontal leg sections.
+pub(super) fn place_legs(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+    let (slices, height, crotch_y) = (&found.slices, found.height, found.crotch_y);
+    let hip_y = fraction::HIP * crotch_y;
+    let leg_at = |side: usize, y: f32| -> Option<Vec3> {
+        let k = slices.index(y);
+        let c = found.legs.contours.get(k).and_then(|pair| pair[side].clone()).or_else(|| {
+            // Below the shin the feet are found by side.
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            slices.sections[k].contours.iter().find(|c| c.centre().x * sign > 0.0).cloned()
+        })?;
+        Some(to_3d(&c, y))
+    };
+    for (side, body_side) in Side::BOTH.into_iter().enumerate() {
+        let leg = BodyJoint::leg(body_side);
+        let below_crotch = crotch_y - 0.02 * height;
+        let thigh = leg_at(side, below_crotch).ok_or(none_found("a thigh section below the crotch"))?;
+        skeleton.set(leg.upper_leg, Vec3::new(thigh.x, hip_y, thigh.z));
+        let knee = leg_at(side, fraction::KNEE * crotch_y).ok_or(none_found("a leg section at the knee"))?;
+        skeleton.set(leg.lower_leg, knee);
+        let ankle = leg_at(side, fraction::ANKLE * height).ok_or(none_found("a leg section at the ankle"))?;
+        skeleton.set(leg.foot, ankle);
+        let part = if side == 0 { Part::LeftLeg } else { Part::RightLeg };
+        let (toes, tip) = foot(found.positions, &found.parts, part, height).ok_or(none_found("a foot on the floor"))?;
+        skeleton.set(leg.toes, toes);
+        skeleton.set(leg.tip, tip);
+    }
+    Ok(())
+}
+
+/// Hips, spine, chest, neck, head and the crown, on the torso's centre line.
+pub(super) fn place_trunk(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+    let (height, neck_y) = (found.height, found.neck_y);
+    let hips_y = fraction::HIP * found.crotch_y + 0.015 * height;
+    let hips = found.centre_at(hips_y).ok_or(none_found("a pelvis section"))?;
+    skeleton.set(BodyJoint::Hips, hips);
+    let neck_base = neck_y - 0.01 * height;
+    let at = |y: f32, what: &'static str| found.centre_at(y).ok_or(none_found(what));
+    skeleton.set(BodyJoint::Spine, at(hips_y + 0.35 * (neck_base - hips_y), "a spine section")?);
+    skeleton.set(BodyJoint::Chest, at(hips_y + 0.70 * (neck_base - hips_y), "a chest section")?);
+    skeleton.set(BodyJoint::Neck, at(neck_base, "a neck section")?);
+    skeleton.set(BodyJoint::Head, at(neck_y + 0.05 * height, "a head section")?);
+    let top = found.slices.sections.last().and_then(|s| s.contours.first()).map(|c| c.centre()).unwrap_or(Vec2::ZERO);
+    skeleton.set(BodyJoint::HeadTop, Vec3::new(top.x, height, top.y));
+    Ok(())
+}
+
+/// What placing the arms measured on the way.
+pub(super) struct ArmFigures {
+    /// Per arm, the shoulder-to-wrist angle below horizontal, degrees.
+    pub(super) angles_deg: Vec<f32>,
+    /// Per arm, the upper arm's thickness near its root.
+    pub(super) upper_arm_thickness: Vec<f32>,
+}
+
+/// Clavicle, shoulder, elbow, wrist and fingertip of each arm, from sections across the
+/// arm's own axis.
+pub(super) fn place_arms(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<ArmFigures, Mismatch> {
+    let (positions, weld, height, armpit_y, neck_y) =
+        (found.positions, found.weld, found.height, found.armpit_y, found.neck_y);
+    let central = found.central();
+    let torso_at_armpit = &found.torso_at_armpit;
+    let mut figures = ArmFigures { angles_deg: Vec::new(), upper_arm_thickness: Vec::new() };
+    for (side, body_side) in Side::BOTH.into_iter().enumerate() {
+        let sign = body_side.sign();
+        let part = if side == 0 { Part::LeftArm } else { Part::RightArm };
+        // The torso's side a little below the armpit, clear of where the arm blends in.
+        let side_section = central[found.slices.index(armpit_y - 0.02 * height)].unwrap_or(torso_at_armpit);
+        let edge = if side == 0 { side_section.max.x } else { side_section.min.x };
+        let shoulder_joint = Vec3::new(
+            edge - sign * fraction::SHOULDER_INSET * height,
+            (fraction::SHOULDER * height).max(armpit_y + 0.01 * height),
+            torso_at_armpit.centre().y,
+        );
+        let arm = Arm::new(positions, found.triangles, &found.parts, part).ok_or_else(|| {
+            Mismatch::new(format!("a {} arm", side_name(body_side)), "too few vertices lateral to the torso")
+        })?;
+        let tip = arm.farthest_from(positions, shoulder_joint);
+        // The shoulder joint lies on the upper arm's own axis: extend the centre line of two
+        // sections near the arm's root back to the torso's side (or, for an arm that hangs,
+        // up to just above the armpit).
+        // A hanging arm's section above the armpit is cut off where it joins the torso, so
+        // its sections are taken below the armpit.
+        let steep = tip.y < shoulder_joint.y && (tip - shoulder_joint).normalize().y < -0.85;
+        let f1 = if steep {
+            ((shoulder_joint.y - armpit_y) / (shoulder_joint.y - tip.y) + 0.03).clamp(0.22, 0.5)
+        } else {
+            0.22
+        };
+        let shoulder_joint = match (
+            arm.centre_across(positions, weld, shoulder_joint, tip, f1),
+            arm.centre_across(positions, weld, shoulder_joint, tip, f1 + 0.14),
+        ) {
+            (Some(a), Some(b)) if (b - a).length() > 0.0 => {
+                let dir = (b - a).normalize();
+                // Held out, the axis meets the torso's side; hanging, it is followed up to
+                // the shoulder's anthropometric height.
+                let t = if dir.x.abs() > 0.5 {
+                    (shoulder_joint.x - a.x) / dir.x
+                } else {
+                    (fraction::SHOULDER * height - a.y) / dir.y.min(-1e-3)
+                };
+                a + dir * t
+            }
+            _ => shoulder_joint,
+        };
+        let tip = arm.farthest_from(positions, shoulder_joint);
+        let along = |f: f32, what: &'static str| {
+            arm.centre_across(positions, weld, shoulder_joint, tip, f)
+                .ok_or_else(|| Mismatch::new(format!("a {} arm section at the {what}", side_name(body_side)), "none"))
+        };
+        let elbow = along(fraction::ELBOW, "elbow")?;
+        let wrist = along(fraction::WRIST, "wrist")?;
+        if let Some(t) = arm.thickness_across(positions, weld, shoulder_joint, tip, 0.15) {
+            figures.upper_arm_thickness.push(t);
+        }
+        let d = wrist - shoulder_joint;
+        figures.angles_deg.push((-d.y).atan2(Vec2::new(d.x, d.z).length()).to_degrees());
+        let clavicle_y = neck_y - 0.04 * height;
+        let clavicle = found.centre_at(clavicle_y).unwrap_or(Vec3::new(0.0, clavicle_y, 0.0));
+        let joints = BodyJoint::arm(body_side);
+        skeleton.set(joints.shoulder, Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z));
+        skeleton.set(joints.upper_arm, shoulder_joint);
+        skeleton.set(joints.lower_arm, elbow);
+        skeleton.set(joints.hand, wrist);
+        skeleton.set(joints.tip, tip);
+    }
+    Ok(figures)
+}
+
+fn side_name(side: Side) -> &'static str {
+    match side {
+        Side::Left => "left",
+        Side::Right => "right",
+    }
+}
+
+/// The measurements an apparel user expects, from the skeleton and the torso's sections.
+pub(super) fn measurements(found: &Found<'_>, skeleton: &Skeleton, upper_arm_thickness: &[f32]) -> Measurements {
+    let (height, crotch_y, armpit_y) = (found.height, found.crotch_y, found.armpit_y);
+    let central = found.central();
+    let get = |j: BodyJoint| skeleton.get(j);
+    let segments_m: BTreeMap<String, f32> = BodyJoint::ALL
+        .into_iter()
+        .filter_map(|child| child.parent().map(|p| (format!("{p}-{child}"), get(p).distance(get(child)))))
+        .collect();
+    let limb = |a: BodyJoint, b: BodyJoint, c: BodyJoint| get(a).distance(get(b)) + get(b).distance(get(c));
+    let torso_girth = |from: f32, to: f32, pick_max: bool| {
+        let girths = (found.slices.index(from)..=found.slices.index(to)).filter_map(|k| central[k].map(|c| c.girth));
+        if pick_max {
+            girths.fold(0.0, f32::max)
+        } else {
+            girths.fold(f32::INFINITY, f32::min)
+        }
+    };
+    let waist_from = crotch_y + 0.1 * height;
+    let waist_to = (armpit_y - 0.08 * height).max(waist_from);
+    let arm = |s: Side| {
+        let a = BodyJoint::arm(s);
+        limb(a.upper_arm, a.lower_arm, a.hand)
+    };
+    let leg = |s: Side| {
+        let l = BodyJoint::leg(s);
+        limb(l.upper_leg, l.lower_leg, l.foot)
+    };
+    Measurements {
+        stature_m: height,
+        shoulder_width_m: get(BodyJoint::LeftUpperArm).distance(get(BodyJoint::RightUpperArm))
+            + upper_arm_thickness.iter().sum::<f32>() / upper_arm_thickness.len().max(1) as f32,
+        chest_girth_m: central[found.slices.index(armpit_y - 0.03 * height)].map_or(0.0, |c| c.girth),
+        waist_girth_m: torso_girth(waist_from, waist_to, false),
+        hip_girth_m: torso_girth(crotch_y + 0.01 * height, waist_from, true),
+        inseam_m: crotch_y,
+        arm_length_m: (arm(Side::Left) + arm(Side::Right)) / 2.0,
+        leg_length_m: (leg(Side::Left) + leg(Side::Right)) / 2.0,
+        segments_m,
+    }
+}
+
+/// The ball of the foot and the toe tip, from the leg's vertices near the floor.
+fn foot(positions: &[Vec3], parts: &[Option<Part>], part: Part, height: f32) -> Option<(Vec3, Vec3)> {
+    let sole: Vec<Vec3> = positions
+        .iter()
+        .zip(parts)
+        .filter(|(p, q)| **q == Some(part) && p.y < 0.04 * height)
+        .map(|(p, _)| *p)
+        .collect();
+    let tip = *sole.iter().max_by(|a, b| a.z.total_cmp(&b.z))?;
+    let heel = sole.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+    let ball_z = heel + fraction::BALL * (tip.z - heel);
+    let near: Vec<&Vec3> = sole.iter().filter(|p| (p.z - ball_z).abs() < 0.01 * height).collect();
+    let (lo, hi) = near.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+    let x = if lo <= hi { (lo + hi) / 2.0 } else { tip.x };
+    Some((Vec3::new(x, 0.02 * height, ball_z), tip))
+}
+
+/// One arm's vertices and triangles.
+struct Arm {
+    vertices: Vec<u32>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Arm {
+    fn new(positions: &[Vec3], triangles: &[[u32; 3]], parts: &[Option<Part>], part: Part) -> Option<Arm> {
+        let vertices: Vec<u32> = (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
+        // Triangles with any vertex on the arm: a low-poly arm may be a few long faces whose
+        // shoulder ends lie on the torso.
+        let triangles: Vec<[u32; 3]> =
+            triangles.iter().filter(|t| t.iter().any(|&v| parts[v as usize] == Some(part))).copied().collect();
+        (vertices.len() >= 8 && !triangles.is_empty()).then_some(Arm { vertices, triangles })
+    }
+
+    fn farthest_from(&self, positions: &[Vec3], from: Vec3) -> Vec3 {
+        self.vertices
+            .iter()
+            .map(|&v| positions[v as usize])
+            .max_by(|a, b| a.distance_squared(from).total_cmp(&b.distance_squared(from)))
+            .unwrap_or(from)
+    }
+
+    /// The section across the shoulder-to-tip axis at fraction `f` of the way, and the
+    /// contour nearest the axis.
+    fn section_across(
+        &self,
+        positions: &[Vec3],
+        weld: &[u32],
+        from: Vec3,
+        to: Vec3,
+        f: f32,
+    ) -> Option<(Plane, Contour)> {
+        let plane = Plane::across(from.lerp(to, f), to - from);
+        let s = slice::section(positions, weld, &self.triangles, plane);
+        let c = s.contours.into_iter().min_by(|a, b| a.centre().length().total_cmp(&b.centre().length()))?;
+        Some((plane, c))
+    }
+
+    fn centre_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<Vec3> {
+        self.section_across(positions, weld, from, to, f).map(|(plane, c)| plane.to_3d(c.centre()))
+    }
+
+    fn thickness_across(&self, positions: &[Vec3], weld: &[u32], from: Vec3, to: Vec3, f: f32) -> Option<f32> {
+        self.section_across(positions, weld, from, to, f).map(|(_, c)| c.girth / std::f32::consts::PI)
+    }
+}
