@@ -43,6 +43,8 @@ pub struct Options {
     pub check_frames: CheckFrames,
     /// How the body's vertices are weighted.
     pub weights: skin::Method,
+    /// Where to write the report as JSON, if anywhere.
+    pub report: Option<PathBuf>,
 }
 
 /// The report of a conversion (`--report`).
@@ -111,6 +113,32 @@ pub const STAGES: u64 = 9;
 /// # Errors
 /// As [`convert`].
 pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) -> Result<Conversion> {
+    let mut wrote = false;
+    let result = run_stages(options, on_stage, &mut wrote).and_then(|done| {
+        if let Some(report) = &options.report {
+            let json = serde_json::to_vec_pretty(&done.report)
+                .map_err(|e| Error::Io { path: report.clone(), source: std::io::Error::other(e) })?;
+            crate::atomic_write(report, &json)?;
+        }
+        Ok(done)
+    });
+    if result.is_err() && wrote {
+        // A run that fails after writing leaves nothing at the output. (Before writing, a
+        // file already there is left alone; an input named as the output is refused first.)
+        for path in written_files(&options.out) {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+    result
+}
+
+/// The files a conversion writes at `out`: the file, and for `.gltf` its `.bin`.
+fn written_files(out: &Path) -> [PathBuf; 2] {
+    let bin = if Format::for_path(out) == Format::Gltf { out.with_extension("bin") } else { out.to_path_buf() };
+    [out.to_path_buf(), bin]
+}
+
+fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut bool) -> Result<Conversion> {
     let mut stages = Stages { on_stage, timings: Vec::new() };
     let bvh = stages.run("read BVH", || crate::bvh::read(&options.bvh))?;
     let mesh = stages.run("read scan", || obj::read(&options.scan))?;
@@ -146,6 +174,7 @@ pub fn convert_with_progress(options: &Options, on_stage: &mut dyn FnMut(&str)) 
     // Only the asset is needed from here on; free the rest before writing and checking.
     drop((mesh, scene, weights.influences));
     stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
+    *wrote = true;
     // The check needs the positions and influences; the rest can go before it reads the file.
     let Asset { mut meshes, clip, .. } = asset;
     for m in &mut meshes {
@@ -192,19 +221,12 @@ fn joint_nodes(bvh: &Bvh, fit: &Fit) -> Vec<JointNode> {
         .collect()
 }
 
-/// The scan's texture, or a warning and none.
+/// The scan's texture once it decodes within limits, or a warning and none.
 fn read_texture(path: &Path, scan: &Path, warnings: &mut Vec<String>) -> Option<Texture> {
-    match std::fs::read(path) {
-        Ok(bytes) => {
-            let png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-            Some(Texture { bytes, mime_type: if png { "image/png" } else { "image/jpeg" } })
-        }
-        Err(e) => {
-            warnings.push(format!(
-                "{}: texture {} could not be read ({e}); written without it",
-                scan.display(),
-                path.display()
-            ));
+    match crate::body::texture::load(path) {
+        Ok(image) => Some(Texture { bytes: image.bytes, mime_type: image.mime_type }),
+        Err(why) => {
+            warnings.push(format!("{}: texture {why}; written without it", scan.display()));
             None
         }
     }

@@ -211,6 +211,7 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             FramesArg::All => bvh2gltf::convert::CheckFrames::All,
         },
         weights: bvh2gltf::skin::Method::Paper,
+        report: cli.report.clone(),
     };
     // A bar over the stages, naming the current one, on a terminal only.
     let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
@@ -235,9 +236,6 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
     let done = result?;
     for w in &done.warnings {
         eprintln!("bvh2gltf: warning: {w}");
-    }
-    if let Some(path) = &cli.report {
-        bvh2gltf::atomic_write(path, to_json(&done.report)?.as_bytes())?;
     }
     let check = &done.report.check;
     if !cli.quiet {

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{corpus, corpus_motions, node, root, run};
+use crate::util::{corpus, corpus_motions, node, root, run, textured_mannequin, tiny_png};
 
 /// three.js must place every vertex within this fraction of the bounding-box diagonal of
 /// the crate's own skinning.
@@ -202,23 +202,7 @@ fn check_subcommand_verifies_a_written_file() {
 #[test]
 fn uvs_and_texture_are_kept() {
     let dir = temp_dir("texture");
-    let obj = std::fs::read_to_string(root().join("samples/mannequin.obj")).unwrap();
-    let mut text = String::from("mtllib body.mtl\nusemtl skin\n");
-    let mut vt = String::new();
-    for line in obj.lines() {
-        if let Some(rest) = line.strip_prefix("v ") {
-            let p: Vec<f32> = rest.split_whitespace().map(|w| w.parse().unwrap()).collect();
-            vt.push_str(&format!("vt {} {}\n", 0.5 + p[0] * 0.5, p[1] / 1.8));
-            text.push_str(line);
-            text.push('\n');
-        }
-    }
-    text.push_str(&vt);
-    for line in obj.lines().filter(|l| l.starts_with("f ")) {
-        let idx: Vec<&str> = line.split_whitespace().skip(1).collect();
-        text.push_str(&format!("f {}\n", idx.iter().map(|i| format!("{i}/{i}")).collect::<Vec<_>>().join(" ")));
-    }
-    std::fs::write(dir.join("body.obj"), text).unwrap();
+    std::fs::write(dir.join("body.obj"), textured_mannequin("body.mtl")).unwrap();
     std::fs::write(dir.join("body.mtl"), "newmtl skin\nKd 1 1 1\nmap_Kd skin.png\n").unwrap();
     std::fs::write(dir.join("skin.png"), tiny_png()).unwrap();
     let out = dir.join("textured.glb");
@@ -232,46 +216,6 @@ fn uvs_and_texture_are_kept() {
     assert!(primitive.get(&gltf::Semantic::TexCoords(0)).is_some());
     assert!(primitive.material().pbr_metallic_roughness().base_color_texture().is_some());
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// A 2 x 2 RGB PNG, written by hand: signature, IHDR, one stored-deflate IDAT, IEND.
-fn tiny_png() -> Vec<u8> {
-    fn crc(bytes: &[u8]) -> u32 {
-        let mut c = 0xffff_ffffu32;
-        for &b in bytes {
-            c ^= u32::from(b);
-            for _ in 0..8 {
-                c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
-            }
-        }
-        !c
-    }
-    fn chunk(out: &mut Vec<u8>, kind: &[u8], data: &[u8]) {
-        out.extend((data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend_from_slice(data);
-        out.extend(&body);
-        out.extend(crc(&body).to_be_bytes());
-    }
-    let raw: Vec<u8> = [[0u8, 200, 150, 120, 180, 130, 100], [0, 160, 110, 90, 220, 170, 140]].concat();
-    let adler = {
-        let (mut a, mut b) = (1u32, 0u32);
-        for &x in &raw {
-            a = (a + u32::from(x)) % 65521;
-            b = (b + a) % 65521;
-        }
-        (b << 16) | a
-    };
-    let mut zlib = vec![0x78, 0x01, 0x01];
-    zlib.extend((raw.len() as u16).to_le_bytes());
-    zlib.extend((!(raw.len() as u16)).to_le_bytes());
-    zlib.extend(&raw);
-    zlib.extend(adler.to_be_bytes());
-    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
-    chunk(&mut png, b"IHDR", &[0, 0, 0, 2, 0, 0, 0, 2, 8, 2, 0, 0, 0]);
-    chunk(&mut png, b"IDAT", &zlib);
-    chunk(&mut png, b"IEND", &[]);
-    png
 }
 
 /// Root motion is scaled with the legs: a planted foot slides over the floor no more in the

@@ -4,6 +4,7 @@
 //! - `truncated`: cut and corrupted inputs end in `Ok` or a clean error, never a panic.
 //! - `corpus`: the real files of `BVH2GLTF_CORPUS` read with the facts their README states.
 //! - `threejs`: world positions agree with three.js's BVHLoader.
+//! - `hostile`: references a scan makes that reach outside its folder or at no image.
 //! - `regression`: the sample conversion gives the values recorded in `tests/data`.
 
 // Tests may unwrap: a failure is the test failing, with the value shown.
@@ -13,6 +14,7 @@ mod util;
 
 mod bad_inputs;
 mod cli;
+mod hostile;
 mod convert;
 mod corpus;
 mod measure_accuracy;

@@ -99,3 +99,77 @@ macro_rules! assert_close {
         assert!((a - b).abs() <= eps, "{} vs {}: difference {} > {} {}", a, b, (a - b).abs(), eps, format_args!($($msg)+));
     }};
 }
+
+/// `samples/mannequin.obj` with a UV per vertex, naming `mtllib` and using material `skin`.
+pub fn textured_mannequin(mtllib: &str) -> String {
+    let obj = std::fs::read_to_string(root().join("samples/mannequin.obj")).unwrap();
+    let mut text = format!("mtllib {mtllib}\nusemtl skin\n");
+    let mut vt = String::new();
+    for line in obj.lines() {
+        if let Some(rest) = line.strip_prefix("v ") {
+            let p: Vec<f32> = rest.split_whitespace().map(|w| w.parse().unwrap()).collect();
+            vt.push_str(&format!("vt {} {}\n", 0.5 + p[0] * 0.5, p[1] / 1.8));
+            text.push_str(line);
+            text.push('\n');
+        }
+    }
+    text.push_str(&vt);
+    for line in obj.lines().filter(|l| l.starts_with("f ")) {
+        let idx: Vec<&str> = line.split_whitespace().skip(1).collect();
+        text.push_str(&format!("f {}\n", idx.iter().map(|i| format!("{i}/{i}")).collect::<Vec<_>>().join(" ")));
+    }
+    text
+}
+
+/// A 2 x 2 RGB PNG, written by hand: signature, IHDR, one stored-deflate IDAT, IEND.
+pub fn tiny_png() -> Vec<u8> {
+    png_with(2, 2, &[])
+}
+
+/// A PNG whose header says `width` x `height` (its pixels are 2 x 2 whatever it says), with
+/// extra chunks `(kind, data)` before the image data.
+pub fn png_with(width: u32, height: u32, extra: &[(&[u8], &[u8])]) -> Vec<u8> {
+    fn crc(bytes: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+            }
+        }
+        !c
+    }
+    fn chunk(out: &mut Vec<u8>, kind: &[u8], data: &[u8]) {
+        out.extend((data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        out.extend(&body);
+        out.extend(crc(&body).to_be_bytes());
+    }
+    let raw: Vec<u8> = [[0u8, 200, 150, 120, 180, 130, 100], [0, 160, 110, 90, 220, 170, 140]].concat();
+    let adler = {
+        let (mut a, mut b) = (1u32, 0u32);
+        for &x in &raw {
+            a = (a + u32::from(x)) % 65521;
+            b = (b + a) % 65521;
+        }
+        (b << 16) | a
+    };
+    let mut zlib = vec![0x78, 0x01, 0x01];
+    zlib.extend((raw.len() as u16).to_le_bytes());
+    zlib.extend((!(raw.len() as u16)).to_le_bytes());
+    zlib.extend(&raw);
+    zlib.extend(adler.to_be_bytes());
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = width.to_be_bytes().to_vec();
+    ihdr.extend(height.to_be_bytes());
+    ihdr.extend([8, 2, 0, 0, 0]);
+    chunk(&mut png, b"IHDR", &ihdr);
+    for (kind, data) in extra {
+        chunk(&mut png, kind, data);
+    }
+    chunk(&mut png, b"IDAT", &zlib);
+    chunk(&mut png, b"IEND", &[]);
+    png
+}
+

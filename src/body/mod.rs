@@ -14,9 +14,12 @@ use crate::error::{Error, Mismatch, Result};
 pub mod components;
 pub mod joint;
 pub mod measure;
+pub mod mtl;
 pub mod obj;
 pub mod orient;
+pub mod refs;
 pub mod slice;
+pub mod texture;
 
 /// A named run of triangles (an OBJ `o` or `g` group).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -47,7 +50,7 @@ pub struct BodyMesh {
     pub triangle_normals: Vec<[u32; 3]>,
     /// The `o`/`g` groups in file order.
     pub groups: Vec<Group>,
-    /// The first material's `map_Kd`, resolved against the OBJ's folder.
+    /// The first material's `map_Kd` file, resolved inside the scan's folder (see `refs`).
     pub texture: Option<PathBuf>,
     /// `v` lines that no face uses.
     pub unreferenced_vertices: usize,

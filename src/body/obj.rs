@@ -10,6 +10,7 @@ use std::path::Path;
 
 use glam::{Vec2, Vec3};
 
+use super::refs::{self, ScanFolder};
 use super::{BodyMesh, Group};
 use crate::error::{Error, Result};
 
@@ -23,7 +24,7 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
     let io = |source| Error::Io { path: path.into(), source };
     let open = || std::fs::File::open(path).map(|f| std::io::BufReader::with_capacity(1 << 16, f)).map_err(io);
     let loaded = load(&mut open()?, path);
-    let (models, materials) = match loaded {
+    let (models, materials, warnings) = match loaded {
         Ok(ok) => ok,
         Err(source) => {
             let bytes = std::fs::read(path).map_err(io)?;
@@ -31,7 +32,7 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
         }
     };
     let (file_positions, has_mtllib) = v_lines(open()?).map_err(io)?;
-    assemble(models, materials, file_positions, has_mtllib, path)
+    assemble(models, materials, warnings, file_positions, has_mtllib, path)
 }
 
 /// Parses OBJ bytes; `path` names the file in errors and anchors `mtllib` and textures.
@@ -39,22 +40,62 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
 /// # Errors
 /// As [`read`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
-    let (models, materials) = load(&mut Cursor::new(bytes), path).map_err(|source| Error::Obj {
+    let (models, materials, warnings) = load(&mut Cursor::new(bytes), path).map_err(|source| Error::Obj {
         path: path.into(),
         line: locate(bytes, source),
         source,
     })?;
     let (file_positions, has_mtllib) = v_lines(bytes).map_err(|source| Error::Io { path: path.into(), source })?;
-    assemble(models, materials, file_positions, has_mtllib, path)
+    assemble(models, materials, warnings, file_positions, has_mtllib, path)
 }
 
-type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>);
+type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>, Vec<String>);
+
+/// The largest material library read, bytes (16 MiB: real ones are a few kilobytes).
+const MAX_MTL_BYTES: u64 = 16 << 20;
 
 fn load(reader: &mut impl std::io::BufRead, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let folder = ScanFolder::of(path);
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
     let mut chunked = std::io::BufReader::with_capacity(1 << 16, Chunker::new(reader));
-    tobj::load_obj_buf(&mut chunked, &options, |mtl| tobj::load_mtl(dir.join(mtl)))
+    let warnings = std::cell::RefCell::new(Vec::new());
+    let (models, materials) =
+        tobj::load_obj_buf(&mut chunked, &options, |mtl| load_mtl(&folder, path, mtl, &warnings))?;
+    Ok((models, materials, warnings.into_inner()))
+}
+
+/// Reads a material library the OBJ names, resolved inside the scan's folder, and resolves
+/// each material's `map_Kd` (its file name after any options) the same way, against the
+/// library's own folder. What cannot be resolved is a warning and no texture.
+fn load_mtl(
+    folder: &ScanFolder,
+    obj: &Path,
+    reference: &Path,
+    warnings: &std::cell::RefCell<Vec<String>>,
+) -> tobj::MTLLoadResult {
+    let warn = |w: String| warnings.borrow_mut().push(w);
+    let reference_text = reference.to_string_lossy();
+    let bytes = match folder.resolve(obj, &reference_text).and_then(|p| refs::read_limited(&p, MAX_MTL_BYTES).map(|b| (p, b))) {
+        Ok(ok) => ok,
+        Err(why) => {
+            warn(format!("material library {reference_text:?} not read: {why}"));
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+    };
+    let (mtl_path, bytes) = bytes;
+    let (mut materials, names) = tobj::load_mtl_buf(&mut Cursor::new(bytes))?;
+    for m in &mut materials {
+        let Some(args) = m.diffuse_texture.take() else { continue };
+        let Some(file) = super::mtl::texture_file(&args) else {
+            warn(format!("texture \"map_Kd {args}\" names no file; no texture"));
+            continue;
+        };
+        match folder.resolve(&mtl_path, file) {
+            Ok(p) => m.diffuse_texture = Some(p.to_string_lossy().into_owned()),
+            Err(why) => warn(format!("texture {file:?} not read: {why}; no texture")),
+        }
+    }
+    Ok((materials, names))
 }
 
 /// Faces per piece that `tobj` holds in its own (wide) form at once.
@@ -119,16 +160,16 @@ impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
 fn assemble(
     models: Vec<tobj::Model>,
     materials: std::result::Result<Vec<tobj::Material>, tobj::LoadError>,
+    mut warnings: Vec<String>,
     file_positions: Vec<Vec3>,
     has_mtllib: bool,
     path: &Path,
 ) -> Result<BodyMesh> {
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut warnings = Vec::new();
+    // Texture paths were resolved (inside the scan's folder) as the libraries were read.
     let texture = match materials {
-        Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(|t| dir.join(t.trim())),
+        Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(std::path::PathBuf::from),
         Err(e) => {
-            if has_mtllib {
+            if has_mtllib && warnings.is_empty() {
                 warnings.push(format!("its material library could not be read ({e}); no texture"));
             }
             None

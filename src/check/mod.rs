@@ -126,7 +126,8 @@ fn bad(path: &Path, expected: &'static str, found: impl Into<std::borrow::Cow<'s
 ///
 /// # Errors
 /// [`Error::Gltf`] when the file cannot be imported, has no skinned primitive, or a skinned
-/// primitive lacks positions, joints or weights for every vertex.
+/// primitive breaks the glTF rules for one: positions, joints and weights for every vertex,
+/// finite positions, weights that sum to 1, joint indices within a skin that has joints.
 pub fn read(path: &Path) -> Result<Model> {
     let (doc, buffers, _) = gltf::import(path).map_err(|e| bad(path, "a readable glTF file", e.to_string()))?;
     let get = |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| &d.0[..]);
@@ -159,6 +160,28 @@ pub fn read(path: &Path) -> Result<Model> {
                     path,
                     "JOINTS_0 and WEIGHTS_0 for every vertex",
                     format!("{} and {} for {} vertices in {name}", joints.len(), weights.len(), positions.len()),
+                ));
+            }
+            // The glTF rules a skinned primitive must keep; a file that breaks them is not one
+            // the check can judge.
+            if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+                return Err(bad(path, "finite positions", format!("{} at vertex {i} of {name}", positions[i])));
+            }
+            if let Some((i, w)) = weights.iter().enumerate().find(|(_, w)| {
+                let sum: f32 = w.iter().sum();
+                !w.iter().all(|x| x.is_finite() && *x >= 0.0) || (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE
+            }) {
+                return Err(bad(path, "weights summing to 1 (WEIGHTS_0)", format!("{w:?} at vertex {i} of {name}")));
+            }
+            let joint_count = skin.joints().count();
+            if joint_count == 0 {
+                return Err(bad(path, "a skin with joints", format!("none in the skin of {name}")));
+            }
+            if let Some((i, j)) = joints.iter().enumerate().find(|(_, j)| j.iter().any(|&k| usize::from(k) >= joint_count)) {
+                return Err(bad(
+                    path,
+                    "joint indices within the skin (JOINTS_0)",
+                    format!("{j:?} at vertex {i} of {name}, whose skin has {joint_count}"),
                 ));
             }
             primitives.push(Primitive { name, positions, joints, weights, skin: skin.index() });
