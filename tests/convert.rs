@@ -178,6 +178,23 @@ fn failed_conversions_leave_no_output_and_touch_no_input() {
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(std::fs::read(&copy).unwrap(), std::fs::read(root().join("samples/mannequin.obj")).unwrap());
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "a temporary file was left behind");
+    // A failure after the file is written (the report cannot be written) removes it too, and
+    // the `.bin` of a `.gltf`. See: #8.
+    for name in ["late.glb", "late.gltf"] {
+        let late = dir.join(name);
+        let report = dir.join("no such folder/report.json");
+        let o = run(&[
+            "samples/mannequin.obj",
+            "samples/dance.bvh",
+            late.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("report.json"));
+        assert!(!late.exists() && !late.with_extension("bin").exists(), "{name} was left behind");
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "a temporary file was left behind");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

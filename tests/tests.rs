@@ -2,6 +2,7 @@
 //! - `cli`: the real binary, its exit codes, its output.
 //! - `bad_inputs`: every file under `tests/bad/` fails with its expected message.
 //! - `truncated`: cut and corrupted inputs end in `Ok` or a clean error, never a panic.
+//! - `damaged`: bad glTF files fail `check` cleanly; a mutation loop over the OBJ, MTL and glTF readers.
 //! - `corpus`: the real files of `BVH2GLTF_CORPUS` read with the facts their README states.
 //! - `threejs`: world positions agree with three.js's BVHLoader.
 //! - `hostile`: references a scan makes that reach outside its folder or at no image.
@@ -14,9 +15,10 @@ mod util;
 
 mod bad_inputs;
 mod cli;
-mod hostile;
 mod convert;
 mod corpus;
+mod damaged;
+mod hostile;
 mod measure_accuracy;
 mod measure_generated;
 mod regression;

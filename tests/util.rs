@@ -172,4 +172,3 @@ pub fn png_with(width: u32, height: u32, extra: &[(&[u8], &[u8])]) -> Vec<u8> {
     chunk(&mut png, b"IEND", &[]);
     png
 }
-

@@ -1,8 +1,29 @@
-//! MTL texture statements: the file name of a `map_Kd` line after its options.
+//! Material libraries: each material's name and its `map_Kd` texture statement, and the
+//! file name of that statement after its options.
 //!
-//! The MTL format lets options precede the file name (`map_Kd -s 1 1 1 -bm 0.5 skin.png`),
-//! each with its own number of arguments; what follows the last option, spaces included, is
-//! the file name.
+//! Only what the conversion uses is read (`newmtl`, `map_Kd`); every other statement is
+//! skipped, so no colour line however damaged can stop the read. The MTL format lets options
+//! precede the file name (`map_Kd -s 1 1 1 -bm 0.5 skin.png`), each with its own number of
+//! arguments; what follows the last option, spaces included, is the file name.
+
+/// The materials of a library's text, with their names' indices, as `tobj` takes them:
+/// each with its name and, where it has one, its `map_Kd` arguments as written.
+pub fn materials(text: &str) -> tobj::MTLLoadResult {
+    let mut result: tobj::MTLLoadResult = Ok((Vec::new(), Default::default()));
+    let Ok((materials, names)) = &mut result else { return result };
+    for line in text.split(['\n', '\r']) {
+        let (keyword, rest) = split_word(line);
+        if keyword == "newmtl" {
+            names.insert(rest.trim().to_owned(), materials.len());
+            materials.push(tobj::Material { name: rest.trim().to_owned(), ..Default::default() });
+        } else if keyword == "map_Kd" {
+            if let Some(m) = materials.last_mut() {
+                m.diffuse_texture = Some(rest.trim().to_owned());
+            }
+        }
+    }
+    result
+}
 
 /// Options of texture statements and how many arguments each takes: a fixed count, or up
 /// to three numbers (`-o`, `-s`, `-t` take u, and optionally v and w).
@@ -75,6 +96,16 @@ fn split_word(s: &str) -> (&str, &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn materials_and_their_textures_whatever_else_the_lines_hold() {
+        let (materials, names) =
+            materials("Kd 1\nnewmtl a\nKd 0.5 0.5\n0.5\nmap_Kd -s 2 a b.png\r\nnewmtl c\n").unwrap();
+        assert_eq!(materials.len(), 2);
+        assert_eq!(materials[0].diffuse_texture.as_deref(), Some("-s 2 a b.png"));
+        assert_eq!((materials[1].name.as_str(), materials[1].diffuse_texture.as_deref()), ("c", None));
+        assert_eq!(names.get("c"), Some(&1));
+    }
 
     #[test]
     fn options_are_skipped_by_their_argument_counts() {

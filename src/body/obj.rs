@@ -75,7 +75,10 @@ fn load_mtl(
 ) -> tobj::MTLLoadResult {
     let warn = |w: String| warnings.borrow_mut().push(w);
     let reference_text = reference.to_string_lossy();
-    let bytes = match folder.resolve(obj, &reference_text).and_then(|p| refs::read_limited(&p, MAX_MTL_BYTES).map(|b| (p, b))) {
+    let bytes = match folder
+        .resolve(obj, &reference_text)
+        .and_then(|p| refs::read_limited(&p, MAX_MTL_BYTES).map(|b| (p, b)))
+    {
         Ok(ok) => ok,
         Err(why) => {
             warn(format!("material library {reference_text:?} not read: {why}"));
@@ -83,8 +86,9 @@ fn load_mtl(
         }
     };
     let (mtl_path, bytes) = bytes;
-    let (mut materials, names) = tobj::load_mtl_buf(&mut Cursor::new(bytes))?;
-    for m in &mut materials {
+    let mut result = super::mtl::materials(&String::from_utf8_lossy(&bytes));
+    let Ok((materials, _)) = &mut result else { return result };
+    for m in materials.iter_mut() {
         let Some(args) = m.diffuse_texture.take() else { continue };
         let Some(file) = super::mtl::texture_file(&args) else {
             warn(format!("texture \"map_Kd {args}\" names no file; no texture"));
@@ -95,7 +99,7 @@ fn load_mtl(
             Err(why) => warn(format!("texture {file:?} not read: {why}; no texture")),
         }
     }
-    Ok((materials, names))
+    result
 }
 
 /// Faces per piece that `tobj` holds in its own (wide) form at once.

@@ -48,9 +48,8 @@ pub fn load(path: &Path) -> Result<Image, String> {
 /// # Errors
 /// Why the bytes are not a PNG or JPEG within limits.
 pub fn verify(bytes: Vec<u8>) -> Result<Image, String> {
-    let reader = ImageReader::new(Cursor::new(&bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("could not be read ({e})"))?;
+    let reader =
+        ImageReader::new(Cursor::new(&bytes)).with_guessed_format().map_err(|e| format!("could not be read ({e})"))?;
     let mime_type = match reader.format() {
         Some(ImageFormat::Png) => "image/png",
         Some(ImageFormat::Jpeg) => "image/jpeg",

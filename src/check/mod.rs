@@ -150,11 +150,16 @@ pub fn read(path: &Path) -> Result<Model> {
             let name = if k == 0 { mesh_name } else { format!("{mesh_name} #{k}") };
             let reader = primitive.reader(get);
             let missing = |what: &'static str| bad(path, what, format!("none in {name}"));
-            let positions: Vec<Vec3> =
-                reader.read_positions().ok_or_else(|| missing("POSITION"))?.map(Vec3::from_array).collect();
-            let joints: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| missing("JOINTS_0"))?.into_u16().collect();
+            // The reader gives none for an accessor that does not fit its buffer, too.
+            let positions: Vec<Vec3> = reader
+                .read_positions()
+                .ok_or_else(|| missing("POSITION that fits its buffer"))?
+                .map(Vec3::from_array)
+                .collect();
+            let joints: Vec<[u16; 4]> =
+                reader.read_joints(0).ok_or_else(|| missing("JOINTS_0 that fits its buffer"))?.into_u16().collect();
             let weights: Vec<[f32; 4]> =
-                reader.read_weights(0).ok_or_else(|| missing("WEIGHTS_0"))?.into_f32().collect();
+                reader.read_weights(0).ok_or_else(|| missing("WEIGHTS_0 that fits its buffer"))?.into_f32().collect();
             if joints.len() != positions.len() || weights.len() != positions.len() {
                 return Err(bad(
                     path,
@@ -177,7 +182,9 @@ pub fn read(path: &Path) -> Result<Model> {
             if joint_count == 0 {
                 return Err(bad(path, "a skin with joints", format!("none in the skin of {name}")));
             }
-            if let Some((i, j)) = joints.iter().enumerate().find(|(_, j)| j.iter().any(|&k| usize::from(k) >= joint_count)) {
+            if let Some((i, j)) =
+                joints.iter().enumerate().find(|(_, j)| j.iter().any(|&k| usize::from(k) >= joint_count))
+            {
                 return Err(bad(
                     path,
                     "joint indices within the skin (JOINTS_0)",
