@@ -10,17 +10,16 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 use serde::Serialize;
 
 use crate::body::joint::BodyJoint;
 use crate::body::obj;
 use crate::body::orient::Given;
-use crate::bvh::Bvh;
 use crate::error::{Error, Mismatch, Result};
 use crate::expect::{self, CheckReport};
-use crate::export::{self, Asset, Format, JointNode, Texture};
-use crate::fit::{self, BoneReport, Fit, Role};
+use crate::export::{self, Asset, Format, Texture};
+use crate::fit::{self, BoneReport, Role};
 use crate::scan::{survey_mesh, Survey};
 use crate::skin;
 
@@ -160,14 +159,20 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
-    let texture = mesh.texture.as_ref().and_then(|t| read_texture(t, &options.scan, &mut warnings));
+    let texture = mesh.texture.as_ref().and_then(|t| match crate::body::texture::load(t) {
+        Ok(image) => Some(Texture::from(image)),
+        Err(why) => {
+            warnings.push(format!("{}: texture not embedded: {why}", options.scan.display()));
+            None
+        }
+    });
     let body_mesh = stages.run("prepare mesh", || {
         let name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
         export::mesh::prepare(name, &mesh, &body.frame, &scene, &weights.influences, texture)
     });
     let asset = Asset {
         meshes: vec![body_mesh],
-        joints: joint_nodes(&bvh, &fit),
+        joints: export::joint_nodes(&bvh, &fit),
         clip,
         clip_name: options.bvh.file_stem().map_or("motion".into(), |s| s.to_string_lossy().into_owned()),
     };
@@ -199,37 +204,6 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
             check,
         },
     })
-}
-
-/// One joint node per BVH joint: the root at its bind position, every other joint at its
-/// scaled offset, each turned by its bind rotation, with its inverse bind matrix.
-fn joint_nodes(bvh: &Bvh, fit: &Fit) -> Vec<JointNode> {
-    bvh.joints
-        .iter()
-        .enumerate()
-        .map(|(j, joint)| {
-            let bind = &fit.bind_world[j];
-            let inverse = bind.rotation.inverse();
-            JointNode {
-                name: joint.name.clone(),
-                parent: joint.parent.map(|p| p.index()),
-                translation: if joint.is_root() { bind.translation } else { fit.offset[j] },
-                rotation: fit.bind_rotation[j],
-                joint_from_model: Mat4::from_rotation_translation(inverse, -(inverse * bind.translation)),
-            }
-        })
-        .collect()
-}
-
-/// The scan's texture once it decodes within limits, or a warning and none.
-fn read_texture(path: &Path, scan: &Path, warnings: &mut Vec<String>) -> Option<Texture> {
-    match crate::body::texture::load(path) {
-        Ok(image) => Some(Texture { bytes: image.bytes, mime_type: image.mime_type }),
-        Err(why) => {
-            warnings.push(format!("{}: texture {why}; written without it", scan.display()));
-            None
-        }
-    }
 }
 
 impl Conversion {

@@ -11,6 +11,7 @@ use std::path::Path;
 use image::{ImageFormat, ImageReader, Limits};
 
 use super::refs;
+use crate::error::Mismatch;
 
 /// The widest or tallest texture accepted, pixels.
 pub const MAX_SIDE_PX: u32 = 16_384;
@@ -37,16 +38,17 @@ pub struct Image {
 /// Reads and verifies the texture at `path` (already resolved inside the scan's folder).
 ///
 /// # Errors
-/// A sentence for the warning: why the image is not embedded.
-pub fn load(path: &Path) -> Result<Image, String> {
-    let bytes = refs::read_limited(path, MAX_FILE_BYTES).map_err(|r| r.to_string())?;
-    verify(bytes).map_err(|why| format!("{} {why}", path.display()))
+/// A [`Mismatch`] for the warning: what the image should have been, and what it is.
+pub fn load(path: &Path) -> Result<Image, Mismatch> {
+    let expected = || format!("{} to be a PNG or JPEG within limits", path.display());
+    let bytes = refs::read_limited(path, MAX_FILE_BYTES).map_err(|r| Mismatch::new(expected(), r.to_string()))?;
+    verify(bytes).map_err(|found| Mismatch::new(expected(), format!("it {found}")))
 }
 
 /// Decodes `bytes` within the limits and names their format.
 ///
 /// # Errors
-/// Why the bytes are not a PNG or JPEG within limits.
+/// What the bytes are instead of a PNG or JPEG within limits (`is not an image`, ...).
 pub fn verify(bytes: Vec<u8>) -> Result<Image, String> {
     let reader =
         ImageReader::new(Cursor::new(&bytes)).with_guessed_format().map_err(|e| format!("could not be read ({e})"))?;

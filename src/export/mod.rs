@@ -65,6 +65,33 @@ pub struct SkinnedMesh {
     pub texture: Option<Texture>,
 }
 
+impl From<crate::body::texture::Image> for Texture {
+    fn from(image: crate::body::texture::Image) -> Self {
+        Texture { bytes: image.bytes, mime_type: image.mime_type }
+    }
+}
+
+/// One joint node per BVH joint, from the coincidence: the root at its bind position, every
+/// other joint at its scaled offset, each turned by its bind rotation, with its inverse bind
+/// matrix (an exact rigid inverse).
+pub fn joint_nodes(bvh: &crate::bvh::Bvh, fit: &crate::fit::Fit) -> Vec<JointNode> {
+    bvh.joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let bind = &fit.bind_world[j];
+            let inverse = bind.rotation.inverse();
+            JointNode {
+                name: joint.name.clone(),
+                parent: joint.parent.map(|p| p.index()),
+                translation: if joint.is_root() { bind.translation } else { fit.offset[j] },
+                rotation: fit.bind_rotation[j],
+                joint_from_model: Mat4::from_rotation_translation(inverse, -(inverse * bind.translation)),
+            }
+        })
+        .collect()
+}
+
 /// Everything the file holds, in scene space (metres, +Y up, facing +Z).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Asset {
