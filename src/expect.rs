@@ -65,34 +65,53 @@ pub struct CheckReport {
     pub passed: bool,
 }
 
-/// The skeleton's pose at BVH frame `frame` as the pipeline means it: `model_from_joint` per
-/// joint, scene space. `floor_y` is the body's lowest joint height.
-pub fn pose_frame(bvh: &Bvh, fit: &Fit, floor_y: f32, frame: usize) -> Vec<Mat4> {
-    let c = fit.scene_from_bvh;
-    let mut world = Vec::new();
-    pose::world_transforms(bvh, bvh.motion.frame(frame), fit.reading, &mut world);
-    let mut first = Vec::new();
-    pose::world_transforms(bvh, bvh.motion.frame(0), fit.reading, &mut first);
-    // The root's anchor: over the origin in the first frame, at the height that puts the
-    // first frame's lowest joint on the body's lowest joint.
-    let first_root = bvh.roots().next().map_or(Vec3::ZERO, |r| c.vector(first[r.index()].translation));
-    let lowest = first.iter().map(|t| c.vector(t.translation).y).fold(f32::INFINITY, f32::min);
-    let anchor = Vec3::new(0.0, floor_y + fit.root_scale * (first_root.y - lowest), 0.0);
-    let mut out: Vec<Transform> = Vec::with_capacity(bvh.joints.len());
-    for (j, joint) in bvh.joints.iter().enumerate() {
-        let rotation = c.rotation(world[j].rotation);
-        let translation = match joint.parent {
-            None => anchor + fit.root_scale * (c.vector(world[j].translation) - first_root),
-            Some(p) => {
-                let file_length = joint.offset.length();
-                let ratio = if file_length > 1e-12 { fit.offset[j].length() / file_length } else { fit.scale[j] };
-                let bone = c.vector(world[j].translation - world[p.index()].translation);
-                out[p.index()].translation + ratio * bone
-            }
-        };
-        out.push(Transform { translation, rotation });
+/// The skeleton's poses as the pipeline means them. The root's anchor comes from the first
+/// frame, so it is found once, not per posed frame.
+pub struct Expected<'a> {
+    bvh: &'a Bvh,
+    fit: &'a Fit,
+    /// The first root's first-frame position in scene axes, file units.
+    first_root: Vec3,
+    /// Where the root stands in the first frame, scene space.
+    anchor: Vec3,
+}
+
+impl<'a> Expected<'a> {
+    /// The poses of `bvh` on `fit`'s coincided skeleton; `floor_y` is the body's lowest
+    /// joint height.
+    pub fn new(bvh: &'a Bvh, fit: &'a Fit, floor_y: f32) -> Self {
+        let c = fit.scene_from_bvh;
+        let mut first = Vec::new();
+        pose::world_transforms(bvh, bvh.motion.frame(0), fit.reading, &mut first);
+        // The root's anchor: over the origin in the first frame, at the height that puts the
+        // first frame's lowest joint on the body's lowest joint.
+        let first_root = bvh.roots().next().map_or(Vec3::ZERO, |r| c.vector(first[r.index()].translation));
+        let lowest = first.iter().map(|t| c.vector(t.translation).y).fold(f32::INFINITY, f32::min);
+        let anchor = Vec3::new(0.0, floor_y + fit.root_scale * (first_root.y - lowest), 0.0);
+        Expected { bvh, fit, first_root, anchor }
     }
-    out.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation)).collect()
+
+    /// `model_from_joint` per joint at BVH frame `frame`, scene space.
+    pub fn pose(&self, frame: usize) -> Vec<Mat4> {
+        let (bvh, fit, c) = (self.bvh, self.fit, self.fit.scene_from_bvh);
+        let mut world = Vec::new();
+        pose::world_transforms(bvh, bvh.motion.frame(frame), fit.reading, &mut world);
+        let mut out: Vec<Transform> = Vec::with_capacity(bvh.joints.len());
+        for (j, joint) in bvh.joints.iter().enumerate() {
+            let rotation = c.rotation(world[j].rotation);
+            let translation = match joint.parent {
+                None => self.anchor + fit.root_scale * (c.vector(world[j].translation) - self.first_root),
+                Some(p) => {
+                    let file_length = joint.offset.length();
+                    let ratio = if file_length > 1e-12 { fit.offset[j].length() / file_length } else { fit.scale[j] };
+                    let bone = c.vector(world[j].translation - world[p.index()].translation);
+                    out[p.index()].translation + ratio * bone
+                }
+            };
+            out.push(Transform { translation, rotation });
+        }
+        out.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation)).collect()
+    }
 }
 
 /// Reads the written file with the reference skinner and compares every skinned mesh, at
@@ -124,9 +143,10 @@ pub fn compare(
     let frames = which.frames(bvh.motion.frame_count());
     let bind_inverse: Vec<Mat4> =
         fit.bind_world.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation).inverse()).collect();
+    let expected = Expected::new(bvh, fit, floor_y);
     let mut worst = vec![0.0f32; meshes.len()];
     for &f in &frames {
-        let pose = pose_frame(bvh, fit, floor_y, f);
+        let pose = expected.pose(f);
         let skinning: Vec<Mat4> = pose.iter().zip(&bind_inverse).map(|(m, b)| *m * *b).collect();
         let theirs = model.skin(Some(times_secs.get(f).copied().unwrap_or(0.0)));
         for ((mesh, got), worst) in meshes.iter().zip(&theirs).zip(&mut worst) {

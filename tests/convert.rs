@@ -251,7 +251,7 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
         let (body, _) = bvh2gltf::scan::survey(&scan, Default::default()).unwrap();
         let mapping = bvh2gltf::fit::map::map(&bvh, &Default::default()).unwrap();
         let fit = bvh2gltf::fit::fit(&bvh, mapping, &body.skeleton).unwrap();
-        let floor_y = body.skeleton.lowest_y();
+        let expected = bvh2gltf::expect::Expected::new(&bvh, &fit, body.skeleton.lowest_y());
         let mut slide = [0.0f32; 2];
         for foot in [bvh2gltf::fit::Role::LeftFoot, bvh2gltf::fit::Role::RightFoot] {
             let j = fit.mapping.get(foot).unwrap().index();
@@ -259,7 +259,7 @@ fn planted_feet_slide_no_more_than_in_the_bvh() {
             let mut ours = Vec::new();
             let mut theirs = Vec::new();
             for f in 0..bvh.motion.frame_count() {
-                ours.push(bvh2gltf::expect::pose_frame(&bvh, &fit, floor_y, f)[j].w_axis.truncate());
+                ours.push(expected.pose(f)[j].w_axis.truncate());
                 bvh2gltf::bvh::pose::world_transforms(&bvh, bvh.motion.frame(f), fit.reading, &mut world);
                 theirs.push(fit.root_scale * fit.scene_from_bvh.vector(world[j].translation));
             }
