@@ -94,7 +94,8 @@ pub struct PrimitiveReport {
     /// Largest distance between a vertex skinned in the rest pose of the nodes and the
     /// vertex as stored, metres.
     pub bind_pose_error_m: f32,
-    /// Whether every inverse bind matrix is invertible and every value finite.
+    /// Whether every inverse bind matrix is finite and invertible (positions are known finite:
+    /// `read` refuses others).
     pub finite_and_invertible: bool,
 }
 
@@ -386,8 +387,7 @@ impl Model {
                         .zip(&prim.positions)
                         .map(|(a, b)| a.distance(*b))
                         .fold(0.0, f32::max),
-                    finite_and_invertible: inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12)
-                        && prim.positions.iter().all(|p| p.is_finite()),
+                    finite_and_invertible: inverse_bind.iter().all(|m| m.is_finite() && m.determinant().abs() > 1e-12),
                 }
             })
             .collect();
@@ -417,21 +417,13 @@ impl FileReport {
         )
     }
 
-    /// The first check that does not hold, naming the primitive: weights that do not sum to
-    /// 1, matrices that do not invert, a bind pose that does not reproduce the mesh within
-    /// [`TOLERANCE_M`].
+    /// The first check that does not hold, naming the primitive: matrices that do not invert,
+    /// or a bind pose that does not reproduce the mesh within [`TOLERANCE_M`].
     pub fn first_failure(&self) -> Option<Mismatch> {
         self.primitives.iter().find_map(|p| {
-            if p.max_weight_sum_error > WEIGHT_SUM_TOLERANCE {
-                Some(Mismatch::new(
-                    format!("weights summing to 1 within {WEIGHT_SUM_TOLERANCE:.1e}"),
-                    format!("an error of {:.1e} in {}", p.max_weight_sum_error, p.name),
-                ))
-            } else if !p.finite_and_invertible {
-                Some(Mismatch::new(
-                    "finite values and invertible inverse bind matrices",
-                    format!("others in {}", p.name),
-                ))
+            // Weight sums and finite positions are refused by `read`, so they cannot fail here.
+            if !p.finite_and_invertible {
+                Some(Mismatch::new("finite, invertible inverse bind matrices", format!("others in {}", p.name)))
             } else if p.bind_pose_error_m > TOLERANCE_M {
                 Some(Mismatch::new(
                     format!("the bind pose to reproduce the mesh within {:.1} mm", TOLERANCE_M * 1e3),
@@ -443,8 +435,9 @@ impl FileReport {
         })
     }
 
-    /// True when every primitive's own data holds: weights sum to 1, matrices invert, the
-    /// bind pose reproduces the mesh within [`TOLERANCE_M`].
+    /// True when every primitive's own data holds: matrices invert and the bind pose
+    /// reproduces the mesh within [`TOLERANCE_M`] (weights summing to 1 and finite positions
+    /// are `read`'s to refuse).
     pub fn passes(&self) -> bool {
         self.first_failure().is_none()
     }

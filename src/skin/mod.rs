@@ -46,25 +46,6 @@ impl Influences {
         Influences { joints: [a.max(b), a.min(b), 0, 0], weights: [0.5, 0.5, 0.0, 0.0] }
     }
 
-    /// The four largest of `pairs` (joint, weight), renormalised; `None` when no weight is
-    /// positive. Ties keep the order given.
-    pub fn from_pairs(pairs: &[(u16, f32)]) -> Option<Influences> {
-        let mut sorted: Vec<(u16, f32)> = pairs.iter().copied().filter(|(_, w)| *w > 0.0 && w.is_finite()).collect();
-        sorted.sort_by(|a, b| b.1.total_cmp(&a.1));
-        sorted.truncate(4);
-        let total: f32 = sorted.iter().map(|p| p.1).sum();
-        if total <= 0.0 {
-            return None;
-        }
-        let mut out = Influences::NONE;
-        for (k, (j, w)) in sorted.into_iter().enumerate() {
-            out.joints[k] = j;
-            out.weights[k] = w / total;
-        }
-        debug_assert!(out.holds(), "{out:?}");
-        Some(out)
-    }
-
     /// The joint indices (BVH joint ids), four slots.
     pub fn joints(&self) -> [u16; 4] {
         self.joints
