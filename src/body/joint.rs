@@ -4,37 +4,62 @@
 use glam::Vec3;
 use serde::Serialize;
 
-/// A joint of the measured body skeleton. Serialised with its VRM name (`leftUpperArm`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
-#[serde(rename_all = "camelCase")]
-#[allow(missing_docs)] // The VRM names say what each is; the parents are in `parent`.
-pub enum BodyJoint {
-    Hips,
-    Spine,
-    Chest,
-    Neck,
-    Head,
-    HeadTop,
-    LeftShoulder,
-    LeftUpperArm,
-    LeftLowerArm,
-    LeftHand,
-    LeftHandTip,
-    RightShoulder,
-    RightUpperArm,
-    RightLowerArm,
-    RightHand,
-    RightHandTip,
-    LeftUpperLeg,
-    LeftLowerLeg,
-    LeftFoot,
-    LeftToes,
-    LeftToeTip,
-    RightUpperLeg,
-    RightLowerLeg,
-    RightFoot,
-    RightToes,
-    RightToeTip,
+/// Declares [`BodyJoint`], its list and its names from one table, so that the three cannot
+/// drift apart.
+macro_rules! body_joints {
+    ($($variant:ident = $name:literal),* $(,)?) => {
+        /// A joint of the measured body skeleton. Serialised with its VRM name
+        /// (`leftUpperArm`).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+        pub enum BodyJoint {
+            $(
+                #[doc = concat!("`", $name, "`")]
+                #[serde(rename = $name)]
+                $variant,
+            )*
+        }
+
+        impl BodyJoint {
+            /// Every joint, parents before children.
+            pub const ALL: [BodyJoint; [$($name),*].len()] = [$(BodyJoint::$variant),*];
+
+            /// The VRM name, as the JSON reports write it: `leftUpperArm`.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(BodyJoint::$variant => $name,)*
+                }
+            }
+        }
+    };
+}
+
+body_joints! {
+    Hips = "hips",
+    Spine = "spine",
+    Chest = "chest",
+    Neck = "neck",
+    Head = "head",
+    HeadTop = "headTop",
+    LeftShoulder = "leftShoulder",
+    LeftUpperArm = "leftUpperArm",
+    LeftLowerArm = "leftLowerArm",
+    LeftHand = "leftHand",
+    LeftHandTip = "leftHandTip",
+    RightShoulder = "rightShoulder",
+    RightUpperArm = "rightUpperArm",
+    RightLowerArm = "rightLowerArm",
+    RightHand = "rightHand",
+    RightHandTip = "rightHandTip",
+    LeftUpperLeg = "leftUpperLeg",
+    LeftLowerLeg = "leftLowerLeg",
+    LeftFoot = "leftFoot",
+    LeftToes = "leftToes",
+    LeftToeTip = "leftToeTip",
+    RightUpperLeg = "rightUpperLeg",
+    RightLowerLeg = "rightLowerLeg",
+    RightFoot = "rightFoot",
+    RightToes = "rightToes",
+    RightToeTip = "rightToeTip",
 }
 
 /// The body's sides: left is the body's own left, +X in scene space.
@@ -90,39 +115,6 @@ pub struct LegJoints {
 }
 
 impl BodyJoint {
-    /// Every joint, parents before children.
-    pub const ALL: [BodyJoint; 26] = {
-        use BodyJoint::*;
-        [
-            Hips,
-            Spine,
-            Chest,
-            Neck,
-            Head,
-            HeadTop,
-            LeftShoulder,
-            LeftUpperArm,
-            LeftLowerArm,
-            LeftHand,
-            LeftHandTip,
-            RightShoulder,
-            RightUpperArm,
-            RightLowerArm,
-            RightHand,
-            RightHandTip,
-            LeftUpperLeg,
-            LeftLowerLeg,
-            LeftFoot,
-            LeftToes,
-            LeftToeTip,
-            RightUpperLeg,
-            RightLowerLeg,
-            RightFoot,
-            RightToes,
-            RightToeTip,
-        ]
-    };
-
     /// The index of this joint in [`BodyJoint::ALL`].
     pub fn index(self) -> usize {
         self as usize
@@ -155,39 +147,6 @@ impl BodyJoint {
             RightToes => RightFoot,
             RightToeTip => RightToes,
         })
-    }
-
-    /// The VRM name, as the JSON reports write it: `leftUpperArm`.
-    pub fn name(self) -> &'static str {
-        use BodyJoint::*;
-        match self {
-            Hips => "hips",
-            Spine => "spine",
-            Chest => "chest",
-            Neck => "neck",
-            Head => "head",
-            HeadTop => "headTop",
-            LeftShoulder => "leftShoulder",
-            LeftUpperArm => "leftUpperArm",
-            LeftLowerArm => "leftLowerArm",
-            LeftHand => "leftHand",
-            LeftHandTip => "leftHandTip",
-            RightShoulder => "rightShoulder",
-            RightUpperArm => "rightUpperArm",
-            RightLowerArm => "rightLowerArm",
-            RightHand => "rightHand",
-            RightHandTip => "rightHandTip",
-            LeftUpperLeg => "leftUpperLeg",
-            LeftLowerLeg => "leftLowerLeg",
-            LeftFoot => "leftFoot",
-            LeftToes => "leftToes",
-            LeftToeTip => "leftToeTip",
-            RightUpperLeg => "rightUpperLeg",
-            RightLowerLeg => "rightLowerLeg",
-            RightFoot => "rightFoot",
-            RightToes => "rightToes",
-            RightToeTip => "rightToeTip",
-        }
     }
 
     /// The joint with this VRM name.
@@ -247,12 +206,12 @@ impl std::fmt::Display for BodyJoint {
 /// The body skeleton: every joint's position, scene space (metres, +Y up, facing +Z).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Skeleton {
-    positions: [Vec3; 26],
+    positions: [Vec3; BodyJoint::ALL.len()],
 }
 
 impl Default for Skeleton {
     fn default() -> Self {
-        Skeleton { positions: [Vec3::ZERO; 26] }
+        Skeleton { positions: [Vec3::ZERO; BodyJoint::ALL.len()] }
     }
 }
 
