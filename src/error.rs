@@ -2,7 +2,7 @@
 //! mesh invariants, the body (not a standing human), the fit (mapping and coincidence),
 //! usage, and the check. Each carries the file and, where there is one, the line.
 //!
-//! The stages themselves return a [`Mismatch`] (what was expected, what was found) or a
+//! The stages themselves return a `Mismatch` (what was expected, what was found) or a
 //! parse error with a line; the `read(path)` functions and the conversion add the path and
 //! the category. Every message reads `path[:line]: expected …, found …` so that an editor can
 //! jump to it. This module is a leaf: it imports no other module of the crate.

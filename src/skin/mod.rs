@@ -1,9 +1,9 @@
 //! Skin weights (DESIGN §4): up to four (joint, weight) influences per vertex of the body.
 //!
 //! Takes the body in scene space with its measured parts and the coincided skeleton; returns
-//! `SkinWeights`. The limb chains are built once ([`chains`]); a [`Method`] weights the
-//! body's own vertices ([`paper`]: the paper's regions and equal shares); every other vertex
-//! (detached pieces today) takes its weights from the weighted ones by [`transfer`].
+//! `SkinWeights`. The limb chains are built once (`chains`); a `Method` weights the
+//! body's own vertices (`paper`: the paper's regions and equal shares); every other vertex
+//! (detached pieces today) takes its weights from the weighted ones by `transfer`.
 
 use std::collections::BTreeMap;
 
