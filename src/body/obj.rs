@@ -75,17 +75,14 @@ fn load_mtl(
 ) -> tobj::MTLLoadResult {
     let warn = |w: String| warnings.borrow_mut().push(w);
     let reference_text = reference.to_string_lossy();
-    let bytes = match folder
-        .resolve(obj, &reference_text)
-        .and_then(|p| refs::read_limited(&p, MAX_MTL_BYTES).map(|b| (p, b)))
-    {
+    let read = folder.resolve(obj, &reference_text).and_then(|p| Ok((refs::read_limited(&p, MAX_MTL_BYTES)?, p)));
+    let (bytes, mtl_path) = match read {
         Ok(ok) => ok,
         Err(why) => {
             warn(format!("material library {reference_text:?} not read: {why}"));
             return Err(tobj::LoadError::OpenFileFailed);
         }
     };
-    let (mtl_path, bytes) = bytes;
     let mut result = super::mtl::materials(&String::from_utf8_lossy(&bytes));
     let Ok((materials, _)) = &mut result else { return result };
     for m in materials.iter_mut() {
