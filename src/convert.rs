@@ -59,8 +59,8 @@ pub struct Report {
     pub mapping: BTreeMap<BodyJoint, String>,
     /// The coincidence table.
     pub bones: Vec<BoneReport>,
-    /// Vertices per weight region.
-    pub weight_regions: BTreeMap<String, usize>,
+    /// The weights: method, influences per vertex, vertices per joint, transferred.
+    pub weights: skin::WeightReport,
     /// The check.
     pub check: CheckReport,
 }
@@ -154,8 +154,9 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
         fit::fit(&bvh, mapping, &body.skeleton).map_err(fit_error)
     })?;
     let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
-    let weights =
-        stages.run("weight", || skin::compute(options.weights, &bvh, &fit, &scene, &body.parts, body.stature_m));
+    let weights = stages.run("weight", || {
+        skin::compute(options.weights, &bvh, &fit, &scene, &mesh.triangles, &body.parts, body.stature_m)
+    });
     let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
@@ -176,8 +177,9 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
         clip,
         clip_name: options.bvh.file_stem().map_or("motion".into(), |s| s.to_string_lossy().into_owned()),
     };
+    let weight_report = weights.report(&bvh);
     // Only the asset is needed from here on; free the rest before writing and checking.
-    drop((mesh, scene, weights.influences));
+    drop((mesh, scene, weights));
     stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
     *wrote = true;
     // The check needs the positions and influences; the rest can go before it reads the file.
@@ -200,18 +202,19 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
             survey,
             mapping,
             bones: fit.bones.clone(),
-            weight_regions: weights.regions,
+            weights: weight_report,
             check,
         },
     })
 }
 
 impl Conversion {
-    /// One line: what was written, the body found and the check's figures.
+    /// One line: what was written, the body found, the check's figures and the body's strain.
     pub fn summary(&self) -> String {
         let (s, c) = (&self.report.survey, &self.report.check);
+        let strain = c.strain.first().map(|(_, r)| format!("; {}", r.summary())).unwrap_or_default();
         format!(
-            "{}: {} vertices, {} joints, {:.2} s; body {:.3} m, {:?}-pose; check: {} frames, largest difference {:.4} mm (tolerance {:.1} mm), bind pose {:.4} mm",
+            "{}: {} vertices, {} joints, {:.2} s; body {:.3} m, {:?}-pose; check: {} frames, largest difference {:.4} mm (tolerance {:.1} mm), bind pose {:.4} mm{strain}",
             self.out.display(),
             c.file.vertices,
             c.file.joints,

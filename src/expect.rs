@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::bvh::pose::{self, Transform};
 use crate::bvh::Bvh;
-use crate::check::{self, FileReport, TOLERANCE_M};
+use crate::check::{self, FileReport, StrainReport, TOLERANCE_M};
 use crate::error::{Error, Mismatch, Result};
 use crate::export::SkinnedMesh;
 use crate::fit::Fit;
@@ -59,6 +59,8 @@ pub struct CheckReport {
     pub mesh_difference_mm: Vec<(String, f32)>,
     /// Largest distance between the file's deformation and the pipeline's, millimetres.
     pub max_difference_mm: f32,
+    /// Per skinned mesh, the edge strain of the file's deformation at the compared frames.
+    pub strain: Vec<(String, StrainReport)>,
     /// The tolerance, millimetres.
     pub tolerance_mm: f32,
     /// True when every figure is within tolerance.
@@ -145,10 +147,15 @@ pub fn compare(
         fit.bind_world.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation).inverse()).collect();
     let expected = Expected::new(bvh, fit, floor_y);
     let mut worst = vec![0.0f32; meshes.len()];
+    let mut meters = model.strain_meters();
     for &f in &frames {
         let pose = expected.pose(f);
         let skinning: Vec<Mat4> = pose.iter().zip(&bind_inverse).map(|(m, b)| *m * *b).collect();
-        let theirs = model.skin(Some(times_secs.get(f).copied().unwrap_or(0.0)));
+        let time = times_secs.get(f).copied().unwrap_or(0.0);
+        let theirs = model.skin(Some(time));
+        for (meter, got) in meters.iter_mut().zip(&theirs) {
+            meter.add(got, time);
+        }
         for ((mesh, got), worst) in meshes.iter().zip(&theirs).zip(&mut worst) {
             let frame_worst = mesh
                 .positions
@@ -175,6 +182,7 @@ pub fn compare(
         frames: frames.len(),
         mesh_difference_mm: written.iter().zip(&worst).map(|(n, w)| ((*n).to_owned(), w * 1e3)).collect(),
         max_difference_mm: max * 1e3,
+        strain: model.reports(&meters),
         tolerance_mm: TOLERANCE_M * 1e3,
     })
 }

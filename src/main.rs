@@ -33,6 +33,9 @@ struct Cli {
     /// Frames the check compares: nine spread over the motion, or all.
     #[arg(long, value_enum, default_value_t = FramesArg::Spread)]
     check_frames: FramesArg,
+    /// How the skin is weighted: smooth (distances inside the body) or the paper's regions.
+    #[arg(long, value_enum, default_value_t = WeightsArg::Smooth)]
+    weights: WeightsArg,
     /// Write the measurements, mapping, coincidence table, weights and check as JSON.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
@@ -67,6 +70,14 @@ enum FramesArg {
     Spread,
     /// Every frame.
     All,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum WeightsArg {
+    /// Smooth weights from distances measured inside the voxelised body.
+    Smooth,
+    /// The paper's rigid regions with equal shares at their boundaries.
+    Paper,
 }
 
 #[derive(Debug, Subcommand)]
@@ -163,13 +174,16 @@ fn run(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Check { file, json }) => {
-            let report = bvh2gltf::check::read(&file)?.report();
+            let checked = bvh2gltf::check::read(&file)?.check();
             if json {
-                println!("{}", to_json(&report)?);
+                println!("{}", to_json(&checked)?);
             } else {
-                println!("{}: {}", file.display(), report.summary());
+                println!("{}: {}", file.display(), checked.report.summary());
+                for (mesh, strain) in &checked.strain {
+                    println!("  {mesh}: {}", strain.summary());
+                }
             }
-            match report.first_failure() {
+            match checked.report.first_failure() {
                 None => Ok(ExitCode::SUCCESS),
                 Some(problem) => Err(bvh2gltf::Error::Check { path: file, problem }),
             }
@@ -210,7 +224,10 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
             FramesArg::Spread => bvh2gltf::convert::CheckFrames::Spread,
             FramesArg::All => bvh2gltf::convert::CheckFrames::All,
         },
-        weights: bvh2gltf::skin::Method::Paper,
+        weights: match cli.weights {
+            WeightsArg::Smooth => bvh2gltf::skin::Method::Smooth,
+            WeightsArg::Paper => bvh2gltf::skin::Method::Paper,
+        },
         report: cli.report.clone(),
     };
     // A bar over the stages, naming the current one, on a terminal only.

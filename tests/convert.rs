@@ -316,12 +316,28 @@ fn map_file_names_what_the_names_do_not() {
         (&r["mapping"]["leftUpperArm"], &r["mapping"]["leftLowerArm"], &r["mapping"]["leftHand"]),
         (&"BrasGauche".into(), &"AvantBrasGauche".into(), &"MainGauche".into())
     );
-    // Weights: one region per joint that holds skin, and every vertex accounted for.
-    let regions = r["weight_regions"].as_object().unwrap();
-    assert!(regions.contains_key("AvantBrasGauche") && regions.contains_key("RightForeArm"), "{regions:?}");
-    let total: u64 = regions.values().map(|v| v.as_u64().unwrap()).sum();
-    assert_eq!(total, r["survey"]["mesh"]["vertices"].as_u64().unwrap());
-    assert_eq!(r["check"]["file"]["max_weight_sum_error"], 0.0);
+    // Weights: smooth by default, the joints that hold skin by name, every vertex accounted
+    // for once per table.
+    let weights = &r["weights"];
+    assert_eq!(weights["method"], "smooth");
+    let per_joint = weights["vertices_per_joint"].as_object().unwrap();
+    assert!(per_joint.contains_key("AvantBrasGauche") && per_joint.contains_key("RightForeArm"), "{per_joint:?}");
+    let vertices = r["survey"]["mesh"]["vertices"].as_u64().unwrap();
+    let total: u64 = per_joint.values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(total, vertices);
+    let histogram: u64 = weights["influences_per_vertex"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(histogram, vertices);
+    assert_eq!(weights["transferred"], 0, "the mannequin is one piece");
+    // The strain of the body's deformation, measured on the written file.
+    let strain = &r["check"]["strain"][0][1];
+    assert_eq!(strain["frames"], r["check"]["frames"]);
+    assert!(strain["edges"].as_u64().unwrap() > vertices, "{strain}");
+    let (p99, p999, max) =
+        (strain["p99"].as_f64().unwrap(), strain["p999"].as_f64().unwrap(), strain["max"].as_f64().unwrap());
+    assert!(0.0 < p99 && p99 <= p999 && p999 <= max, "{strain}");
+    assert!(
+        r["check"]["file"]["max_weight_sum_error"].as_f64().unwrap() <= f64::from(bvh2gltf::skin::WEIGHT_SUM_TOLERANCE)
+    );
     let map = dir.join("map.toml");
     std::fs::write(&map, "leftHand = \"LeftFingerBase\"\n").unwrap();
     let r = convert(&["--map", map.to_str().unwrap()]);

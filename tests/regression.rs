@@ -1,11 +1,13 @@
-//! Regression: the sample conversion gives the values recorded in
-//! `tests/data/sample_fingerprint.json`, within 1e-6.
+//! Regression: the sample conversion gives the values recorded in `tests/data/`, within
+//! 1e-6: `sample_fingerprint_paper.json` with `--weights paper`, recorded before the pipeline
+//! was restructured (see: #7) and before the smooth weights came, so the paper's method is
+//! shown to be reproduced exactly as it was; `sample_fingerprint_smooth.json` with the
+//! default weights.
 //!
-//! The fingerprint holds, for every array the file stores (positions, normals, joints,
+//! A fingerprint holds, for every array the file stores (positions, normals, joints,
 //! weights, inverse bind matrices, node transforms, animation times and values), its length,
-//! its sum and every 31st value. It was recorded before the pipeline was restructured
-//! (see: #7), so the restructuring is shown to change nothing; it is re-recorded with
-//! `BVH2GLTF_BLESS=1` only when a change of the numbers is meant (a new weighting, say).
+//! its sum and every 31st value. It is re-recorded with `BVH2GLTF_BLESS=1` only when a
+//! change of the numbers is meant (a new weighting, say).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -98,13 +100,20 @@ fn compare(name: &str, want: &Value, got: &Value) {
 
 #[test]
 fn sample_conversion_gives_the_recorded_values() {
-    let dir = std::env::temp_dir().join(format!("bvh2gltf-regression-{}", std::process::id()));
+    for weights in ["paper", "smooth"] {
+        check_against_record(weights);
+    }
+}
+
+fn check_against_record(weights: &str) {
+    let dir = std::env::temp_dir().join(format!("bvh2gltf-regression-{weights}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("sample.glb");
-    let o = run(&["samples/mannequin.obj", "samples/dance.bvh", out.to_str().unwrap(), "--quiet"]);
+    let args = ["samples/mannequin.obj", "samples/dance.bvh", out.to_str().unwrap(), "--quiet", "--weights", weights];
+    let o = run(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let got = fingerprint(&out);
-    let recorded = root().join("tests/data/sample_fingerprint.json");
+    let recorded = root().join(format!("tests/data/sample_fingerprint_{weights}.json"));
     if std::env::var_os("BVH2GLTF_BLESS").is_some() {
         std::fs::write(&recorded, serde_json::to_string(&got).unwrap()).unwrap();
         println!("BLESSED {}", recorded.display());
@@ -112,7 +121,7 @@ fn sample_conversion_gives_the_recorded_values() {
     let want: BTreeMap<String, Value> = serde_json::from_str(&std::fs::read_to_string(&recorded).unwrap()).unwrap();
     assert_eq!(want.keys().collect::<Vec<_>>(), got.keys().collect::<Vec<_>>(), "the file's arrays");
     for (name, w) in &want {
-        compare(name, w, &got[name]);
+        compare(&format!("--weights {weights}: {name}"), w, &got[name]);
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -7,6 +7,7 @@
 //! - `threejs`: world positions agree with three.js's BVHLoader.
 //! - `hostile`: references a scan makes that reach outside its folder or at no image.
 //! - `regression`: the sample conversion gives the values recorded in `tests/data`.
+//! - `strain`: smooth weights stretch the skin less than the paper's.
 
 // Tests may unwrap: a failure is the test failing, with the value shown.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -22,5 +23,6 @@ mod hostile;
 mod measure_accuracy;
 mod measure_generated;
 mod regression;
+mod strain;
 mod threejs;
 mod truncated;

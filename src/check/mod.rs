@@ -14,6 +14,10 @@ use serde::Serialize;
 
 use crate::error::{Error, Mismatch, Result};
 
+pub mod strain;
+
+pub use strain::{StrainMeter, StrainReport};
+
 /// Largest distance allowed between a vertex skinned in the bind pose and the vertex as
 /// stored, and between the file's deformation and the pipeline's, metres (0.1 mm: f32
 /// rounding over a body-sized scene is a few micrometres, so this is a bug, not noise).
@@ -54,6 +58,8 @@ pub struct Primitive {
     pub name: String,
     /// Vertex positions as stored.
     pub positions: Vec<Vec3>,
+    /// Triangles (empty for a primitive of another mode).
+    pub triangles: Vec<[u32; 3]>,
     joints: Vec<[u16; 4]>,
     weights: Vec<[f32; 4]>,
     /// Index into the model's skins.
@@ -75,6 +81,7 @@ pub struct Model {
     pub primitives: Vec<Primitive>,
     skins: Vec<SkinData>,
     nodes: Vec<NodeTrs>,
+    node_names: Vec<Option<String>>,
     channels: Vec<Channel>,
     /// Animation length, seconds.
     pub duration_secs: f32,
@@ -98,6 +105,20 @@ pub struct PrimitiveReport {
     /// `read` refuses others).
     pub finite_and_invertible: bool,
 }
+
+/// `check FILE`: the file's own checks and the strain of its deformation.
+#[derive(Debug, Clone, Serialize)]
+pub struct FileCheck {
+    /// The file's own checks.
+    #[serde(flatten)]
+    pub report: FileReport,
+    /// Per skinned primitive, the edge strain at [`SPREAD_TIMES`] times from the first key
+    /// to the last.
+    pub strain: Vec<(String, StrainReport)>,
+}
+
+/// How many times, evenly spread over the animation, `check FILE` measures the strain at.
+pub const SPREAD_TIMES: usize = 9;
 
 /// What the file's own data says, without the pipeline's expectations.
 #[derive(Debug, Clone, Serialize)]
@@ -192,15 +213,41 @@ pub fn read(path: &Path) -> Result<Model> {
                     format!("{j:?} at vertex {i} of {name}, whose skin has {joint_count}"),
                 ));
             }
-            primitives.push(Primitive { name, positions, joints, weights, skin: skin.index() });
+            let triangles = triangles(&primitive, &reader, positions.len())
+                .ok_or_else(|| bad(path, "triangle indices within the vertices", format!("others in {name}")))?;
+            primitives.push(Primitive { name, positions, triangles, joints, weights, skin: skin.index() });
         }
     }
     if primitives.is_empty() {
         return Err(bad(path, "a node with a mesh and a skin", "none"));
     }
     let nodes = read_nodes(&doc);
+    let node_names = doc.nodes().map(|n| n.name().map(str::to_owned)).collect();
     let (channels, duration_secs) = read_animation(&doc, get, path)?;
-    Ok(Model { path: path.into(), primitives, skins, nodes, channels, duration_secs })
+    Ok(Model { path: path.into(), primitives, skins, nodes, node_names, channels, duration_secs })
+}
+
+/// A triangles primitive's triangles (its indices, or its vertices in order); none for other
+/// modes; `None` when an index is past the vertices.
+fn triangles<'a, 's, F>(
+    primitive: &gltf::Primitive<'_>,
+    reader: &gltf::mesh::Reader<'a, 's, F>,
+    vertices: usize,
+) -> Option<Vec<[u32; 3]>>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    if primitive.mode() != gltf::mesh::Mode::Triangles {
+        return Some(Vec::new());
+    }
+    let flat: Vec<u32> = match reader.read_indices() {
+        Some(indices) => indices.into_u32().collect(),
+        None => (0..vertices as u32).collect(),
+    };
+    if flat.iter().any(|&i| i as usize >= vertices) {
+        return None;
+    }
+    Some(flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect())
 }
 
 /// Every node's rest transform and parent.
@@ -360,6 +407,47 @@ impl Model {
                     })
                     .collect()
             })
+            .collect()
+    }
+
+    /// The file's own checks and its strain at [`SPREAD_TIMES`] times over the animation.
+    pub fn check(&self) -> FileCheck {
+        let n = SPREAD_TIMES - 1;
+        let times: Vec<f32> = (0..=n).map(|k| self.duration_secs * k as f32 / n as f32).collect();
+        FileCheck { report: self.report(), strain: self.strain(&times) }
+    }
+
+    /// A strain meter per primitive, in [`Model::primitives`] order.
+    pub fn strain_meters(&self) -> Vec<StrainMeter<'_>> {
+        self.primitives.iter().map(|p| StrainMeter::new(&p.positions, &p.triangles)).collect()
+    }
+
+    /// The name of the joint that weighs most on vertex `vertex` of primitive `primitive`.
+    pub fn region(&self, primitive: usize, vertex: usize) -> Option<String> {
+        let prim = self.primitives.get(primitive)?;
+        let (j, w) = (prim.joints.get(vertex)?, prim.weights.get(vertex)?);
+        let k = (0..4).max_by(|a, b| w[*a].total_cmp(&w[*b]))?;
+        let node = *self.skins.get(prim.skin)?.nodes.get(usize::from(j[k]))?;
+        self.node_names.get(node)?.clone().or_else(|| Some(format!("node {node}")))
+    }
+
+    /// Each primitive's strain (with its name) posed at each of `times_secs`.
+    pub fn strain(&self, times_secs: &[f32]) -> Vec<(String, StrainReport)> {
+        let mut meters = self.strain_meters();
+        for &t in times_secs {
+            for (meter, posed) in meters.iter_mut().zip(self.skin(Some(t))) {
+                meter.add(&posed, t);
+            }
+        }
+        self.reports(&meters)
+    }
+
+    /// The figures of `meters` (one per primitive), with the primitives' names.
+    pub fn reports(&self, meters: &[StrainMeter<'_>]) -> Vec<(String, StrainReport)> {
+        meters
+            .iter()
+            .enumerate()
+            .map(|(k, m)| (self.primitives[k].name.clone(), m.report(|v| self.region(k, v))))
             .collect()
     }
 

@@ -2,14 +2,12 @@
 //! joints, each vertex on one joint, or shared equally (`w = 1/n`) by the two joints of a
 //! boundary it lies within [`BLEND_FRACTION`] of stature of.
 
-use std::collections::BTreeMap;
-
 use glam::Vec3;
 
 use super::chains::Chains;
-use super::{Influences, SkinWeights};
+use super::Influences;
 use crate::body::measure::Part;
-use crate::bvh::{Bvh, JointId};
+use crate::bvh::JointId;
 
 /// Half-width of the band around a region boundary where both regions' joints share a
 /// vertex, as a fraction of stature (2%: about 3.5 cm on an adult).
@@ -105,22 +103,13 @@ fn shares(region: Region, blend_m: f32) -> Influences {
 }
 
 /// Weights the vertices with a part; the others are left [`Influences::NONE`] for transfer.
-pub fn weigh(bvh: &Bvh, chains: &Chains, positions: &[Vec3], parts: &[Option<Part>], stature_m: f32) -> SkinWeights {
+pub fn weigh(chains: &Chains, positions: &[Vec3], parts: &[Option<Part>], stature_m: f32) -> Vec<Influences> {
     let blend_m = BLEND_FRACTION * stature_m;
-    let mut regions: BTreeMap<String, usize> = BTreeMap::new();
-    let influences = positions
+    positions
         .iter()
         .zip(parts)
-        .map(|(p, part)| match part {
-            Some(part) => {
-                let region = region_of(*p, *part, chains);
-                *regions.entry(bvh.joint(region.joint).name.clone()).or_insert(0) += 1;
-                shares(region, blend_m)
-            }
-            None => Influences::NONE,
-        })
-        .collect();
-    SkinWeights { influences, regions }
+        .map(|(p, part)| part.map_or(Influences::NONE, |part| shares(region_of(*p, part, chains), blend_m)))
+        .collect()
 }
 
 #[cfg(test)]

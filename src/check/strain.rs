@@ -1,0 +1,258 @@
+//! How much a skinned mesh stretches: the edge strain `|ln(l / l0)|` of every edge of the
+//! welded mesh (vertices at the same stored position, the copies a UV or normal seam makes,
+//! are one), and the share of triangles that collapse below a quarter of their rest area.
+//! `docs/ARCHITECTURE.md` ("Edge strain") defines the figures.
+
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Histogram bin width of `|ln(l / l0)|`: percentiles are exact to this.
+const BIN: f32 = 1e-4;
+
+/// The largest strain the histogram holds; larger ones count in its last bin (the maximum
+/// is kept exactly).
+const RANGE: f32 = 12.0;
+
+/// A triangle collapses when its area falls below this fraction of its rest area.
+pub const COLLAPSE_FRACTION: f32 = 0.25;
+
+/// Strain of one mesh over the frames measured.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StrainReport {
+    /// Edges of the welded mesh.
+    pub edges: usize,
+    /// Frames measured.
+    pub frames: usize,
+    /// 99th percentile of `|ln(l / l0)|` over every edge at every frame.
+    pub p99: f32,
+    /// 99.9th percentile.
+    pub p999: f32,
+    /// Largest.
+    pub max: f32,
+    /// Share of the welded mesh's triangles whose area falls below a quarter of their rest
+    /// area at some measured frame.
+    pub collapsed_share: f32,
+    /// Where the largest strain is: the joint with the largest weight at the edge's first
+    /// end (its region), and the time, seconds.
+    pub worst_joint: Option<String>,
+    /// The time of the largest strain, seconds.
+    pub worst_time_secs: f32,
+}
+
+impl StrainReport {
+    /// One phrase: the percentiles, the largest and where it is, the collapsed share.
+    pub fn summary(&self) -> String {
+        format!(
+            "strain p99 {:.3}, p99.9 {:.3}, max {:.3} ({} at {:.2} s), {:.3}% of triangles below a quarter of their area",
+            self.p99,
+            self.p999,
+            self.max,
+            self.worst_joint.as_deref().unwrap_or("-"),
+            self.worst_time_secs,
+            self.collapsed_share * 100.0
+        )
+    }
+}
+
+/// Accumulates one mesh's strain frame by frame. The welded edges are kept as each welded
+/// vertex's list of higher-numbered neighbours, so a million-vertex mesh costs a few bytes
+/// per edge.
+#[derive(Debug, Clone)]
+pub struct StrainMeter<'a> {
+    rest: &'a [Vec3],
+    triangles: &'a [[u32; 3]],
+    /// `targets[offsets[a]..offsets[a + 1]]`: the welded neighbours `b > a` of welded vertex `a`.
+    offsets: Vec<u32>,
+    targets: Vec<u32>,
+    collapsed: Vec<bool>,
+    histogram: Vec<u32>,
+    frames: usize,
+    max: f32,
+    worst: Option<(u32, f32)>,
+}
+
+fn area(p: &[Vec3], t: [u32; 3]) -> f32 {
+    let [a, b, c] = t.map(|i| p[i as usize]);
+    0.5 * (b - a).cross(c - a).length()
+}
+
+/// Per vertex, the first vertex at the same position (bit for bit).
+fn weld(positions: &[Vec3]) -> Vec<u32> {
+    let key = |i: u32| positions[i as usize].to_array().map(f32::to_bits);
+    let mut order: Vec<u32> = (0..positions.len() as u32).collect();
+    order.par_sort_unstable_by_key(|&i| (key(i), i));
+    let mut welded = vec![0u32; positions.len()];
+    for run in order.chunk_by(|a, b| key(*a) == key(*b)) {
+        for &i in run {
+            welded[i as usize] = run[0];
+        }
+    }
+    welded
+}
+
+impl<'a> StrainMeter<'a> {
+    /// The meter of the mesh `rest` (positions as stored) and `triangles`.
+    pub fn new(rest: &'a [Vec3], triangles: &'a [[u32; 3]]) -> StrainMeter<'a> {
+        let welded = weld(rest);
+        let n = rest.len();
+        let edges = || {
+            triangles.iter().flat_map(|t| {
+                let w = t.map(|i| welded[i as usize]);
+                [0, 1, 2].map(|k| (w[k].min(w[(k + 1) % 3]), w[k].max(w[(k + 1) % 3])))
+            })
+        };
+        let mut offsets = vec![0u32; n + 1];
+        for (a, b) in edges().filter(|(a, b)| a != b) {
+            offsets[a as usize + 1] += 1;
+            let _ = b;
+        }
+        for i in 0..n {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut targets = vec![0u32; offsets[n] as usize];
+        for (a, b) in edges().filter(|(a, b)| a != b) {
+            targets[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+        }
+        drop(fill);
+        // Each vertex's list sorted and its repeats dropped, compacted in place.
+        let mut write = 0usize;
+        for a in 0..n {
+            let (start, end) = (offsets[a] as usize, offsets[a + 1] as usize);
+            targets[start..end].sort_unstable();
+            offsets[a] = write as u32;
+            let mut last = None;
+            for k in start..end {
+                let b = targets[k];
+                if last != Some(b) {
+                    targets[write] = b;
+                    write += 1;
+                    last = Some(b);
+                }
+            }
+        }
+        offsets[n] = write as u32;
+        targets.truncate(write);
+        targets.shrink_to_fit();
+        StrainMeter {
+            rest,
+            triangles,
+            offsets,
+            targets,
+            collapsed: vec![false; triangles.len()],
+            histogram: vec![0; (RANGE / BIN) as usize + 1],
+            frames: 0,
+            max: 0.0,
+            worst: None,
+        }
+    }
+
+    /// Edges of the welded mesh.
+    pub fn edges(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// Adds the mesh posed at `time_secs` (`posed` in the stored vertex order).
+    pub fn add(&mut self, posed: &[Vec3], time_secs: f32) {
+        self.frames += 1;
+        let bins = self.histogram.len();
+        let (rest, offsets, targets) = (self.rest, &self.offsets, &self.targets);
+        let chunk = (rest.len() / (4 * rayon::current_num_threads().max(1))).max(4096);
+        let vertices: Vec<usize> = (0..rest.len()).step_by(chunk).collect();
+        let parts: Vec<(Vec<u32>, f32, u32)> = vertices
+            .par_iter()
+            .map(|&first| {
+                let mut histogram = vec![0u32; bins];
+                let (mut max, mut worst) = (0.0f32, 0u32);
+                for a in first..(first + chunk).min(rest.len()) {
+                    for &b in &targets[offsets[a] as usize..offsets[a + 1] as usize] {
+                        let l0 = rest[a].distance(rest[b as usize]);
+                        if l0 <= 0.0 {
+                            continue;
+                        }
+                        let l = posed[a].distance(posed[b as usize]);
+                        let s = if l > 0.0 { (l / l0).ln().abs() } else { RANGE };
+                        histogram[((s / BIN) as usize).min(bins - 1)] += 1;
+                        if s > max {
+                            (max, worst) = (s, a as u32);
+                        }
+                    }
+                }
+                (histogram, max, worst)
+            })
+            .collect();
+        for (histogram, max, worst) in parts {
+            self.histogram.iter_mut().zip(&histogram).for_each(|(t, c)| *t += c);
+            if max > self.max {
+                self.max = max;
+                self.worst = Some((worst, time_secs));
+            }
+        }
+        let (rest, triangles) = (self.rest, self.triangles);
+        self.collapsed.par_iter_mut().zip(triangles.par_iter()).for_each(|(collapsed, t)| {
+            if !*collapsed {
+                let a0 = area(rest, *t);
+                *collapsed = a0 > 0.0 && area(posed, *t) < COLLAPSE_FRACTION * a0;
+            }
+        });
+    }
+
+    /// The figures so far; `region(v)` names the joint that weighs most on vertex `v`.
+    pub fn report(&self, region: impl Fn(usize) -> Option<String>) -> StrainReport {
+        let total: u64 = self.histogram.iter().map(|&c| u64::from(c)).sum();
+        let percentile = |q: f64| {
+            let rank = ((q * total as f64).ceil() as u64).max(1);
+            let mut seen = 0u64;
+            for (i, &c) in self.histogram.iter().enumerate() {
+                seen += u64::from(c);
+                if seen >= rank {
+                    return ((i + 1) as f32 * BIN).min(self.max);
+                }
+            }
+            self.max
+        };
+        let (p99, p999) = if total == 0 { (0.0, 0.0) } else { (percentile(0.99), percentile(0.999)) };
+        // Triangles with two corners at one place are not triangles of the welded mesh.
+        let real: Vec<bool> = self.triangles.iter().map(|t| area(self.rest, *t) > 0.0).collect();
+        let collapsed = self.collapsed.iter().filter(|c| **c).count();
+        StrainReport {
+            edges: self.edges(),
+            frames: self.frames,
+            p99,
+            p999,
+            max: self.max,
+            collapsed_share: collapsed as f32 / real.iter().filter(|r| **r).count().max(1) as f32,
+            worst_joint: self.worst.and_then(|(v, _)| region(v as usize)),
+            worst_time_secs: self.worst.map_or(0.0, |w| w.1),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seam_copies_weld_and_a_stretched_edge_shows() {
+        // Two triangles sharing an edge, the second with its own copies of the shared corners.
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        let triangles = [[0, 1, 2], [3, 5, 4]];
+        let mut meter = StrainMeter::new(&p, &triangles);
+        assert_eq!(meter.edges(), 5);
+        meter.add(&p, 0.0);
+        let mut posed = p;
+        posed[5] = Vec3::new(2.0, 2.0, 0.0);
+        meter.add(&posed, 0.5);
+        let r = meter.report(|v| Some(format!("v{v}")));
+        // Two edges of ten measurements stretch, from 1 to sqrt(5): ln sqrt(5) = 0.805.
+        assert!((r.max - 5f32.sqrt().ln()).abs() < 1e-5, "{r:?}");
+        assert!((r.p99 - r.max).abs() < 2.0 * BIN);
+        assert_eq!(r.worst_time_secs, 0.5);
+        assert_eq!(r.collapsed_share, 0.0);
+        posed[5] = Vec3::new(0.5, 0.5, 0.0);
+        meter.add(&posed, 1.0);
+        assert_eq!(meter.report(|_| None).collapsed_share, 0.5);
+    }
+}
