@@ -115,3 +115,20 @@ fn smooth_weights_stretch_every_corpus_pair_less() {
     assert!(mean99 <= 0.75 && mean999 <= 0.6, "mean ratio p99 {mean99:.3}, p99.9 {mean999:.3}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn smooth_weights_are_the_same_whatever_the_thread_count() {
+    let dir = temp_dir("threads");
+    let bytes = |threads: &str| {
+        let out = dir.join(format!("threads{threads}.glb"));
+        let o = crate::util::bin()
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["samples/mannequin.obj", "samples/dance.bvh", out.to_str().unwrap(), "--quiet"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(&out).unwrap()
+    };
+    assert!(bytes("1") == bytes("2"), "one thread and two wrote different files");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

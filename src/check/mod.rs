@@ -60,10 +60,12 @@ pub struct Primitive {
     pub positions: Vec<Vec3>,
     /// Triangles (empty for a primitive of another mode).
     pub triangles: Vec<[u32; 3]>,
-    joints: Vec<[u16; 4]>,
-    weights: Vec<[f32; 4]>,
+    /// Joints per vertex (indices into its skin's joints).
+    pub joints: Vec<[u16; 4]>,
+    /// Weights per vertex.
+    pub weights: Vec<[f32; 4]>,
     /// Index into the model's skins.
-    skin: usize,
+    pub skin: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -373,12 +375,11 @@ impl Model {
         (0..local.len()).map(|i| resolve(i, &local, &mut world, 0)).collect()
     }
 
-    /// Every vertex of every primitive skinned at `time` (`None`: the rest transforms of
-    /// the nodes), in [`Model::primitives`] order.
-    pub fn skin(&self, time: Option<f32>) -> Vec<Vec<Vec3>> {
+    /// Per skin, per joint, the joint matrix at `time` (`None`: the rest transforms of the
+    /// nodes): the joint node's world matrix times its inverse bind matrix.
+    pub fn joint_matrices(&self, time: Option<f32>) -> Vec<Vec<Mat4>> {
         let world = self.world(time);
-        let joint_matrices: Vec<Vec<Mat4>> = self
-            .skins
+        self.skins
             .iter()
             .map(|s| {
                 s.nodes
@@ -387,7 +388,28 @@ impl Model {
                     .map(|(&n, ibm)| world.get(n).copied().unwrap_or(Mat4::IDENTITY) * *ibm)
                     .collect()
             })
-            .collect();
+            .collect()
+    }
+
+    /// Where each joint of skin `skin` is at `time` (`None`: the rest transforms of the
+    /// nodes), world space.
+    pub fn joint_positions(&self, skin: usize, time: Option<f32>) -> Vec<Vec3> {
+        let world = self.world(time);
+        self.skins.get(skin).map_or_else(Vec::new, |s| {
+            s.nodes.iter().map(|&n| world.get(n).map_or(Vec3::ZERO, |m| m.w_axis.truncate())).collect()
+        })
+    }
+
+    /// The name of joint `joint` of skin `skin` (its node's name, or `node N`).
+    pub fn joint_name(&self, skin: usize, joint: usize) -> Option<String> {
+        let node = *self.skins.get(skin)?.nodes.get(joint)?;
+        self.node_names.get(node)?.clone().or_else(|| Some(format!("node {node}")))
+    }
+
+    /// Every vertex of every primitive skinned at `time` (`None`: the rest transforms of
+    /// the nodes), in [`Model::primitives`] order.
+    pub fn skin(&self, time: Option<f32>) -> Vec<Vec<Vec3>> {
+        let joint_matrices = self.joint_matrices(time);
         self.primitives
             .iter()
             .map(|prim| {
@@ -427,8 +449,7 @@ impl Model {
         let prim = self.primitives.get(primitive)?;
         let (j, w) = (prim.joints.get(vertex)?, prim.weights.get(vertex)?);
         let k = (0..4).max_by(|a, b| w[*a].total_cmp(&w[*b]))?;
-        let node = *self.skins.get(prim.skin)?.nodes.get(usize::from(j[k]))?;
-        self.node_names.get(node)?.clone().or_else(|| Some(format!("node {node}")))
+        self.joint_name(prim.skin, usize::from(j[k]))
     }
 
     /// Each primitive's strain (with its name) posed at each of `times_secs`.
