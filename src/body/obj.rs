@@ -23,7 +23,9 @@ use crate::error::{Error, Result};
 pub fn read(path: &Path) -> Result<BodyMesh> {
     let io = |source| Error::Io { path: path.into(), source };
     let open = || std::fs::File::open(path).map(|f| std::io::BufReader::with_capacity(1 << 16, f)).map_err(io);
-    let loaded = load(&mut open()?, path);
+    // tobj's parse and the pass for the file's own `v` order read the file side by side.
+    let (first, second) = (open()?, open()?);
+    let (loaded, v_order) = rayon::join(move || load(&mut { first }, path), move || v_lines(second));
     let (models, materials, warnings) = match loaded {
         Ok(ok) => ok,
         Err(source) => {
@@ -31,7 +33,7 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
             return Err(Error::Obj { path: path.into(), line: locate(&bytes, source), source });
         }
     };
-    let (file_positions, has_mtllib) = v_lines(open()?).map_err(io)?;
+    let (file_positions, has_mtllib) = v_order.map_err(io)?;
     assemble(models, materials, warnings, file_positions, has_mtllib, path)
 }
 

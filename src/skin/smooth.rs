@@ -22,7 +22,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::chains::Chains;
-use super::solid::{Grid, Solid};
+use super::solid::{floor, Grid, Solid};
 use super::Influences;
 use crate::body::measure::Part;
 use crate::bvh::JointId;
@@ -37,9 +37,9 @@ pub const FALLOFF_POWER: i32 = 4;
 const MAX_GRID_VOXELS: usize = 1 << 26;
 
 /// How far inside the body a bone's distance is measured, as a fraction of stature: further,
-/// its weight (below `(0.3 / 0.05)^-4`, under 1e-3 of a bone as near as a limb is thick) is
-/// taken as none.
-pub const BONE_REACH_FRACTION: f32 = 0.3;
+/// its weight is taken as none (it would be below `(reach / thickness)^-4` of the weight at its
+/// own thickness: under 1/50 for the torso's, under 1/2000 for a limb's).
+pub const BONE_REACH_FRACTION: f32 = 0.2;
 
 /// Rounds of averaging the voxels' weights with their face neighbours (a blur of about
 /// `sqrt(2 n / 7)` voxels).
@@ -147,8 +147,9 @@ impl VoxelWeights {
             }
         });
         drop(per_bone);
-        smooth_inside(solid, &mut weights, n);
-        let (slot, weights) = carry_out(solid, weights, n);
+        let table = solid.neighbour_table();
+        smooth_inside(&table, &mut weights, n);
+        let (slot, weights) = carry_out(solid, &table, weights, n);
         VoxelWeights { grid: solid.grid.clone(), slot, joints, weights }
     }
 
@@ -158,7 +159,7 @@ impl VoxelWeights {
     fn weights_at(&self, p: Vec3, out: &mut [f32]) -> bool {
         let grid = &self.grid;
         let q = (p - grid.origin) / grid.cell - 0.5;
-        let base = q.floor();
+        let base = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let f = q - base;
         out.fill(0.0);
         let mut any = false;
@@ -187,13 +188,13 @@ impl VoxelWeights {
 
 /// [`SMOOTHING_PASSES`] rounds of averaging each solid voxel's `n` weights with its solid
 /// face neighbours'.
-fn smooth_inside(solid: &Solid, weights: &mut Vec<f32>, n: usize) {
+fn smooth_inside(table: &[[u32; 6]], weights: &mut Vec<f32>, n: usize) {
     let mut next = vec![0.0f32; weights.len()];
     for _ in 0..SMOOTHING_PASSES {
         next.par_chunks_mut(n).enumerate().for_each(|(s, out)| {
             out.copy_from_slice(&weights[s * n..(s + 1) * n]);
             let mut count = 1.0f32;
-            for t in solid.face_neighbours(s) {
+            for t in table[s].iter().filter(|t| **t != u32::MAX).map(|t| *t as usize) {
                 for (o, w) in out.iter_mut().zip(&weights[t * n..(t + 1) * n]) {
                     *o += w;
                 }
@@ -209,26 +210,21 @@ fn smooth_inside(solid: &Solid, weights: &mut Vec<f32>, n: usize) {
 /// The weights carried out from the solid into the air around it, [`REACH_VOXELS`] layers
 /// of voxels, each voxel taking the average of its face neighbours of the layers before:
 /// per grid voxel its number in the field (`u32::MAX` outside it), and the weights.
-fn carry_out(solid: &Solid, mut weights: Vec<f32>, n: usize) -> (Vec<u32>, Vec<f32>) {
+fn carry_out(solid: &Solid, table: &[[u32; 6]], mut weights: Vec<f32>, n: usize) -> (Vec<u32>, Vec<f32>) {
     let grid = &solid.grid;
     let mut slot: Vec<u32> = vec![u32::MAX; grid.len()];
     let mut frontier: Vec<usize> = Vec::new();
-    for s in 0..solid.len() {
+    for (s, neighbours) in table.iter().enumerate() {
         let i = solid.grid_index(s);
         slot[i] = s as u32;
-        if solid.face_neighbours(s).count() < 6 {
+        if neighbours.contains(&u32::MAX) {
             frontier.push(i);
         }
     }
-    let [nx, ny, _] = grid.dims;
     for _ in 0..REACH_VOXELS {
-        // Air voxels beside the last layer; none is on the grid's boundary, as the solid
-        // keeps a margin of more than `REACH_VOXELS` from it.
-        let mut next: Vec<usize> = frontier
-            .iter()
-            .flat_map(|&i| [i - 1, i + 1, i - nx, i + nx, i - nx * ny, i + nx * ny])
-            .filter(|&j| j < grid.len() && slot[j] == u32::MAX)
-            .collect();
+        // Air voxels beside the last layer.
+        let mut next: Vec<usize> =
+            frontier.iter().flat_map(|&i| grid.face_neighbours(i)).filter(|&j| slot[j] == u32::MAX).collect();
         next.sort_unstable();
         next.dedup();
         let first = (weights.len() / n) as u32;
@@ -268,18 +264,22 @@ pub fn weigh(
     stature_m: f32,
 ) -> Vec<Influences> {
     let body = |i: u32| parts.get(i as usize).is_some_and(Option::is_some);
-    let own: Vec<[u32; 3]> = triangles.iter().copied().filter(|t| t.iter().all(|&i| body(i))).collect();
-    let top_y = positions.iter().zip(parts).filter(|(_, p)| p.is_some()).map(|(p, _)| p.y).fold(f32::MIN, f32::max);
+    let own: Vec<[u32; 3]> = triangles.par_iter().copied().filter(|t| t.iter().all(|&i| body(i))).collect();
+    let body_vertices: Vec<Vec3> =
+        positions.par_iter().zip(parts).filter(|(_, part)| part.is_some()).map(|(p, _)| *p).collect();
+    let top_y = body_vertices.par_iter().map(|p| p.y).reduce(|| f32::MIN, f32::max);
     let bones = bones(chains, top_y);
     if bones.is_empty() || own.is_empty() {
         return vec![Influences::NONE; positions.len()];
     }
     let mut cell = stature_m.max(0.1) / VOXELS_PER_STATURE;
-    let vertices = own.iter().flatten().map(|&i| positions[i as usize]);
-    while Grid::around(vertices.clone(), cell, REACH_VOXELS + 1).len() > MAX_GRID_VOXELS {
+    let mut grid = Grid::around(&body_vertices, cell, REACH_VOXELS + 1);
+    while grid.len() > MAX_GRID_VOXELS {
         cell *= 1.25;
+        grid = Grid::around(&body_vertices, cell, REACH_VOXELS + 1);
     }
-    let solid = Solid::new(positions, &own, cell, REACH_VOXELS + 1);
+    drop(body_vertices);
+    let solid = Solid::new(grid, positions, &own);
     let field = VoxelWeights::new(&solid, &bones, BONE_REACH_FRACTION * stature_m);
     drop(solid);
     positions
@@ -314,7 +314,7 @@ mod tests {
             Bone { joint: JointId(1), from: Vec3::ZERO, to: Vec3::X * 0.3 },
             Bone { joint: JointId(2), from: Vec3::X * 0.3, to: Vec3::X * 0.6 },
         ];
-        let field = VoxelWeights::new(&Solid::new(&p, &t, 0.005, REACH_VOXELS + 1), &bones, 1.0);
+        let field = VoxelWeights::new(&Solid::new(Grid::around(&p, 0.005, REACH_VOXELS + 1), &p, &t), &bones, 1.0);
         let forearm_share = |x: f32| {
             let mut w = vec![0.0; 2];
             assert!(field.weights_at(Vec3::new(x, 0.03, 0.0), &mut w));

@@ -11,6 +11,7 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -18,6 +19,22 @@ use rayon::prelude::*;
 /// Ray offsets inside a voxel column, as a fraction of a voxel: off the centre, so that a
 /// ray through a mesh laid out on round coordinates does not run along its edges.
 const RAY_OFFSET: [f32; 2] = [0.5137, 0.4729];
+
+/// `x.floor()` without the library call the baseline x86-64 target makes of it, for the
+/// voxel loops (exact for |x| < 2^31, which every grid coordinate is).
+pub fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// `x.ceil()`, as [`floor`].
+fn ceil(x: f32) -> f32 {
+    -floor(-x)
+}
 
 /// A regular grid of cubic voxels.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,14 +50,13 @@ pub struct Grid {
 impl Grid {
     /// A grid around `points` with a margin of `margin` voxels (at least two) on every side,
     /// so that no voxel holding a point lies on the grid's boundary, rounding as it may.
-    pub fn around(points: impl Iterator<Item = Vec3>, cell: f32, margin: usize) -> Grid {
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for p in points {
-            (lo, hi) = (lo.min(p), hi.max(p));
-        }
-        if !lo.is_finite() {
-            (lo, hi) = (Vec3::ZERO, Vec3::ZERO);
-        }
+    pub fn around(points: &[Vec3], cell: f32, margin: usize) -> Grid {
+        let empty = || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        let (lo, hi) = points
+            .par_iter()
+            .fold(empty, |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+            .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (Vec3::ZERO, Vec3::ZERO) };
         let margin = margin.max(2);
         let origin = lo - Vec3::splat(cell * margin as f32);
         let n = |a: f32, b: f32| ((b - a) / cell).floor() as usize + 1 + 2 * margin;
@@ -65,9 +81,17 @@ impl Grid {
     /// The voxel holding `p`, if inside the grid.
     pub fn voxel(&self, p: Vec3) -> Option<[usize; 3]> {
         let q = (p - self.origin) / self.cell;
-        let c = [q.x.floor(), q.y.floor(), q.z.floor()];
+        let c = [floor(q.x), floor(q.y), floor(q.z)];
         let ok = (0..3).all(|a| c[a] >= 0.0 && (c[a] as usize) < self.dims[a]);
         ok.then(|| c.map(|x| x as usize))
+    }
+
+    /// The linear index of the voxel holding `q`, given in voxel units from the origin, if
+    /// inside the grid.
+    fn voxel_in_units(&self, q: Vec3) -> Option<usize> {
+        let c = [floor(q.x), floor(q.y), floor(q.z)];
+        let ok = (0..3).all(|a| c[a] >= 0.0 && (c[a] as usize) < self.dims[a]);
+        ok.then(|| self.index(c.map(|x| x as usize)))
     }
 
     /// The centre of voxel `c`.
@@ -106,38 +130,22 @@ pub struct Solid {
 }
 
 impl Solid {
-    /// Voxelises the triangles `triangles` of `positions` with voxels of edge `cell`, in a
-    /// grid with `margin` empty voxels around the solid.
-    pub fn new(positions: &[Vec3], triangles: &[[u32; 3]], cell: f32, margin: usize) -> Solid {
-        let corner = |t: &[u32; 3], k: usize| positions[t[k] as usize];
-        let grid = Grid::around(triangles.iter().flat_map(|t| (0..3).map(move |k| corner(t, k))), cell, margin);
+    /// Voxelises the triangles `triangles` of `positions` in `grid` (made `around` their
+    /// corners).
+    pub fn new(grid: Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Solid {
+        let surface: Vec<AtomicBool> = (0..grid.len()).map(|_| AtomicBool::new(false)).collect();
+        let crossings = trace(&grid, positions, triangles, &surface);
         let votes: Vec<(Vec<u8>, Vec<u8>)> =
-            (0..3).into_par_iter().map(|axis| cast_rays(&grid, positions, triangles, axis)).collect();
-        let mut solid: Vec<bool> = (0..grid.len())
+            crossings.into_par_iter().enumerate().map(|(axis, c)| votes(&grid, axis, c)).collect();
+        let solid: Vec<bool> = (0..grid.len())
             .into_par_iter()
             .map(|i| {
                 let inside: u8 = votes.iter().map(|v| v.0[i]).sum();
                 let voters: u8 = votes.iter().map(|v| v.1[i]).sum();
-                inside > 0 && 2 * inside > voters
+                (inside > 0 && 2 * inside > voters) || surface[i].load(Ordering::Relaxed)
             })
             .collect();
-        drop(votes);
-        let mut used = vec![false; positions.len()];
-        for t in triangles {
-            t.iter().for_each(|&i| used[i as usize] = true);
-        }
-        let at_corners: Vec<usize> = (0..positions.len())
-            .into_par_iter()
-            .filter(|&i| used[i])
-            .filter_map(|i| grid.voxel(positions[i]).map(|c| grid.index(c)))
-            .collect();
-        let inside_large: Vec<usize> = triangles
-            .par_iter()
-            .flat_map_iter(|t| surface_samples(&grid, [corner(t, 0), corner(t, 1), corner(t, 2)]))
-            .collect();
-        for i in at_corners.into_iter().chain(inside_large) {
-            solid[i] = true;
-        }
+        drop((votes, surface));
         let voxels: Vec<usize> = (0..grid.len()).filter(|&i| solid[i]).collect();
         let mut slot = vec![u32::MAX; grid.len()];
         for (k, &i) in voxels.iter().enumerate() {
@@ -170,6 +178,30 @@ impl Solid {
     /// The grid index of solid voxel `s`.
     pub fn grid_index(&self, s: usize) -> usize {
         self.voxels[s]
+    }
+
+    /// Per solid voxel, the solid voxels sharing a face with it (`u32::MAX` where there is
+    /// none): the table [`Solid::face_neighbours`] reads, for loops that visit every voxel
+    /// many times.
+    pub fn neighbour_table(&self) -> Vec<[u32; 6]> {
+        (0..self.len())
+            .into_par_iter()
+            .map(|s| {
+                let mut out = [u32::MAX; 6];
+                let c = self.grid.coords(self.voxels[s]);
+                let [nx, ny, _] = self.grid.dims;
+                let strides = [1, nx, nx * ny];
+                for a in 0..3 {
+                    if c[a] > 0 {
+                        out[2 * a] = self.slot[self.voxels[s] - strides[a]];
+                    }
+                    if c[a] + 1 < self.grid.dims[a] {
+                        out[2 * a + 1] = self.slot[self.voxels[s] + strides[a]];
+                    }
+                }
+                out
+            })
+            .collect()
     }
 
     /// The solid voxels sharing a face with solid voxel `s`.
@@ -255,43 +287,75 @@ pub fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
     p.distance(a + ab * t)
 }
 
-/// Casts one ray per voxel column along `axis`: per voxel, whether its column's ray says it
-/// is inside, and whether the column votes at all (its ray crosses the surface an even
-/// number of times; one that crosses it an odd number of times went through a hole).
-fn cast_rays(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], axis: usize) -> (Vec<u8>, Vec<u8>) {
+/// One pass over the triangles: where the rays through the voxel columns along x, y and z
+/// cross them (per axis: column, depth along the axis); and, marked in `surface`, the voxels
+/// the surface passes through (a triangle's corners', and for a triangle larger than half a
+/// voxel, samples at half a voxel's spacing).
+fn trace(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], surface: &[AtomicBool]) -> Vec<Vec<(u32, f32)>> {
+    let per_chunk: Vec<[Vec<(u32, f32)>; 3]> = triangles
+        .par_chunks(1 << 14)
+        .map(|chunk| {
+            let mut found: [Vec<(u32, f32)>; 3] = Default::default();
+            let inverse = 1.0 / grid.cell;
+            for t in chunk {
+                let q = t.map(|k| (positions[k as usize] - grid.origin) * inverse);
+                for (axis, found) in found.iter_mut().enumerate() {
+                    cross(grid.dims, q, axis, found);
+                }
+                for i in q.iter().filter_map(|q| grid.voxel_in_units(*q)).chain(surface_samples(grid, q)) {
+                    surface[i].store(true, Ordering::Relaxed);
+                }
+            }
+            found
+        })
+        .collect();
+    let mut all: Vec<Vec<(u32, f32)>> = vec![Vec::new(); 3];
+    for chunk in per_chunk {
+        for (a, c) in all.iter_mut().zip(chunk) {
+            a.extend(c);
+        }
+    }
+    all
+}
+
+/// Adds to `found` where the rays along `axis` cross the triangle `q` (in voxel units from
+/// the grid's origin), with the depth in voxel units.
+fn cross(dims: [usize; 3], q: [Vec3; 3], axis: usize, found: &mut Vec<(u32, f32)>) {
+    let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+    let (nu, nv) = (dims[u], dims[v]);
+    let offset = |a: usize| RAY_OFFSET[usize::from(a == v)];
+    let (lo, hi) = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
+    let first = |a: usize| ceil(lo[a] - offset(a)).max(0.0) as usize;
+    let last = |a: usize| floor(hi[a] - offset(a));
+    if last(u) < 0.0 || last(v) < 0.0 {
+        return;
+    }
+    for iv in first(v)..=(last(v) as usize).min(nv - 1) {
+        for iu in first(u)..=(last(u) as usize).min(nu - 1) {
+            let (ru, rv) = (iu as f32 + offset(u), iv as f32 + offset(v));
+            // Signed areas of the sub-triangles opposite each corner, in the (u, v) plane.
+            let e = |a: Vec3, b: Vec3| (b[u] - a[u]) * (rv - a[v]) - (b[v] - a[v]) * (ru - a[u]);
+            let w = [e(q[1], q[2]), e(q[2], q[0]), e(q[0], q[1])];
+            let area = w[0] + w[1] + w[2];
+            let same_side = w.iter().all(|x| *x >= 0.0) || w.iter().all(|x| *x <= 0.0);
+            if area == 0.0 || !same_side {
+                continue;
+            }
+            let depth = (w[0] * q[0][axis] + w[1] * q[1][axis] + w[2] * q[2][axis]) / area;
+            found.push(((iv * nu + iu) as u32, depth));
+        }
+    }
+}
+
+/// The votes of the rays along `axis` that cross the surface at `crossings`: per voxel,
+/// whether its column's ray says it is inside, and whether the column votes at all (its ray
+/// crosses the surface an even number of times; one that crosses it an odd number of times
+/// went through a hole).
+fn votes(grid: &Grid, axis: usize, mut crossings: Vec<(u32, f32)>) -> (Vec<u8>, Vec<u8>) {
     let mut inside_votes = vec![0u8; grid.len()];
     let mut voters = vec![0u8; grid.len()];
     let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
     let (nu, nv) = (grid.dims[u], grid.dims[v]);
-    let ray =
-        |i: usize, along: usize| grid.origin[along] + (i as f32 + RAY_OFFSET[usize::from(along == v)]) * grid.cell;
-    let mut crossings: Vec<(u32, f32)> = Vec::new();
-    for t in triangles {
-        let p = t.map(|k| positions[k as usize]);
-        let (lo, hi) = (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]));
-        let first = |a: usize| {
-            ((lo[a] - grid.origin[a]) / grid.cell - RAY_OFFSET[usize::from(a == v)]).ceil().max(0.0) as usize
-        };
-        let last = |a: usize| ((hi[a] - grid.origin[a]) / grid.cell - RAY_OFFSET[usize::from(a == v)]).floor();
-        let (Ok(last_u), Ok(last_v)) = (usize::try_from(last(u) as i64), usize::try_from(last(v) as i64)) else {
-            continue;
-        };
-        for iv in first(v)..=last_v.min(nv - 1) {
-            for iu in first(u)..=last_u.min(nu - 1) {
-                let (qu, qv) = (ray(iu, u), ray(iv, v));
-                // Signed areas of the sub-triangles opposite each corner, in the (u, v) plane.
-                let e = |a: Vec3, b: Vec3| (b[u] - a[u]) * (qv - a[v]) - (b[v] - a[v]) * (qu - a[u]);
-                let w = [e(p[1], p[2]), e(p[2], p[0]), e(p[0], p[1])];
-                let area = w[0] + w[1] + w[2];
-                let same_side = w.iter().all(|x| *x >= 0.0) || w.iter().all(|x| *x <= 0.0);
-                if area == 0.0 || !same_side {
-                    continue;
-                }
-                let depth = (w[0] * p[0][axis] + w[1] * p[1][axis] + w[2] * p[2][axis]) / area;
-                crossings.push(((iv * nu + iu) as u32, depth));
-            }
-        }
-    }
     crossings.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let voxel = |column: u32, k: usize| {
         let (iu, iv) = (column as usize % nu, column as usize / nu);
@@ -310,8 +374,8 @@ fn cast_rays(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], axis: usiz
             voters[voxel(column, k)] += 1;
         }
         for pair in run.chunks_exact(2) {
-            let from = ((pair[0].1 - grid.origin[axis]) / grid.cell - 0.5).ceil().max(0.0) as usize;
-            let to = ((pair[1].1 - grid.origin[axis]) / grid.cell - 0.5).floor();
+            let from = (pair[0].1 - 0.5).ceil().max(0.0) as usize;
+            let to = (pair[1].1 - 0.5).floor();
             if to < 0.0 {
                 continue;
             }
@@ -331,15 +395,14 @@ fn cast_rays(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], axis: usiz
     (inside_votes, voters)
 }
 
-/// The voxels a triangle passes through beyond its corners' own, from samples at half a
-/// voxel's spacing (none for a triangle smaller than that).
-fn surface_samples(grid: &Grid, p: [Vec3; 3]) -> impl Iterator<Item = usize> + '_ {
-    let longest = p[0].distance_squared(p[1]).max(p[1].distance_squared(p[2])).max(p[2].distance_squared(p[0])).sqrt();
-    let n = (longest / (0.5 * grid.cell)).ceil().clamp(1.0, 4096.0) as usize;
-    let n = if n == 1 { 0 } else { n };
+/// The voxels a triangle `q` (in voxel units) passes through beyond its corners' own, from
+/// samples at half a voxel's spacing (none for a triangle smaller than that).
+fn surface_samples(grid: &Grid, q: [Vec3; 3]) -> impl Iterator<Item = usize> + '_ {
+    let longest = q[0].distance_squared(q[1]).max(q[1].distance_squared(q[2])).max(q[2].distance_squared(q[0]));
+    let n = if longest <= 0.25 { 0 } else { (2.0 * longest.sqrt()).ceil().min(4096.0) as usize };
     (0..=n).flat_map(move |i| (0..=(n - i)).map(move |j| (i, j))).filter(move |_| n > 0).filter_map(move |(i, j)| {
         let (a, b) = (i as f32 / n as f32, j as f32 / n as f32);
-        grid.voxel(p[0] + (p[1] - p[0]) * a + (p[2] - p[0]) * b).map(|c| grid.index(c))
+        grid.voxel_in_units(q[0] + (q[1] - q[0]) * a + (q[2] - q[0]) * b)
     })
 }
 
@@ -366,7 +429,7 @@ mod tests {
     #[test]
     fn a_closed_box_is_solid_inside_and_empty_outside() {
         let (p, t) = cuboid(Vec3::ZERO, Vec3::new(0.4, 0.2, 0.1));
-        let solid = Solid::new(&p, &t, 0.02, 1);
+        let solid = Solid::new(Grid::around(&p, 0.02, 1), &p, &t);
         let inside = solid.grid.voxel(Vec3::new(0.2, 0.1, 0.05)).and_then(|c| solid.slot(c));
         let outside = solid.grid.voxel(Vec3::new(0.43, 0.1, 0.05)).and_then(|c| solid.slot(c));
         assert!(inside.is_some());
@@ -379,7 +442,7 @@ mod tests {
     fn a_box_with_a_missing_face_is_still_solid() {
         let (p, mut t) = cuboid(Vec3::ZERO, Vec3::new(0.4, 0.2, 0.1));
         t.truncate(10);
-        let solid = Solid::new(&p, &t, 0.02, 1);
+        let solid = Solid::new(Grid::around(&p, 0.02, 1), &p, &t);
         let inside = solid.grid.voxel(Vec3::new(0.2, 0.1, 0.05)).and_then(|c| solid.slot(c));
         assert!(inside.is_some());
     }
@@ -397,7 +460,7 @@ mod tests {
             p.extend(q);
             t.extend(s.iter().map(|s| s.map(|k| k + base)));
         }
-        let solid = Solid::new(&p, &t, 0.01, 1);
+        let solid = Solid::new(Grid::around(&p, 0.01, 1), &p, &t);
         let d = solid.distances_from_segment(Vec3::new(0.45, 0.03, 0.03), Vec3::new(0.49, 0.03, 0.03), f32::INFINITY);
         let at = |q: Vec3| solid.grid.voxel(q).and_then(|c| solid.slot(c)).map(|s| d[s]);
         let across = at(Vec3::new(0.47, 0.15, 0.03)).unwrap_or(f32::NAN);
