@@ -2,8 +2,9 @@
 //! (`$BVH2GLTF_CORPUS/motions/biovision_boxing_toes.bvh`; without the corpus a generated
 //! 30-second dance). Prints each stage's time beside the time `tobj` alone takes to load the
 //! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
-//! `cargo bench --bench convert`. Targets: the whole conversion within 3 times the `tobj`
-//! load; peak heap within 3 times the output file.
+//! `cargo bench --bench convert`. Both sides are the best of three runs. Targets: the whole
+//! conversion within 3 times the `tobj` load, the weights stage within half of it; peak heap
+//! within 3 times the output file.
 
 // A benchmark stops at the first failure, with the reason.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -52,25 +53,34 @@ fn main() {
     }
     let tobj_peak = PEAK.load(Ordering::Relaxed) - tobj_base;
     let out = tmp.join("out.glb");
-    let base = LIVE.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
-    let start = Instant::now();
-    // The peak of each stage, read when the next one starts.
-    let mut stage_peaks: Vec<(String, usize)> = Vec::new();
-    let mut current = String::from("start");
-    let done = convert_with_progress(
-        &Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() },
-        &mut |stage| {
-            stage_peaks.push((
-                std::mem::replace(&mut current, stage.to_owned()),
-                PEAK.swap(LIVE.load(Ordering::Relaxed), Ordering::Relaxed),
-            ));
-        },
-    )
-    .unwrap();
-    stage_peaks.push((current, PEAK.load(Ordering::Relaxed)));
+    // The best of three conversions, as the baseline is the best of three loads (the
+    // machine is shared); the peaks are those of the best run.
+    let mut best: Option<(f64, bvh2gltf::convert::Conversion, Vec<(String, usize)>, usize)> = None;
+    for _ in 0..3 {
+        let base = LIVE.load(Ordering::Relaxed);
+        PEAK.store(base, Ordering::Relaxed);
+        let start = Instant::now();
+        // The peak of each stage, read when the next one starts.
+        let mut stage_peaks: Vec<(String, usize)> = Vec::new();
+        let mut current = String::from("start");
+        let done = convert_with_progress(
+            &Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() },
+            &mut |stage| {
+                stage_peaks.push((
+                    std::mem::replace(&mut current, stage.to_owned()),
+                    PEAK.swap(LIVE.load(Ordering::Relaxed), Ordering::Relaxed),
+                ));
+            },
+        )
+        .unwrap();
+        stage_peaks.push((current, PEAK.load(Ordering::Relaxed)));
+        let total_ms = start.elapsed().as_secs_f64() * 1e3;
+        if best.as_ref().is_none_or(|b| total_ms < b.0) {
+            best = Some((total_ms, done, stage_peaks, base));
+        }
+    }
+    let (total_ms, done, stage_peaks, base) = best.unwrap();
     let peak = stage_peaks.iter().map(|(_, p)| *p).max().unwrap_or(0).saturating_sub(base);
-    let total_ms = start.elapsed().as_secs_f64() * 1e3;
     let out_bytes = std::fs::metadata(&out).map_or(0, |m| m.len());
     let mb = |b: f64| b / 1e6;
     println!(

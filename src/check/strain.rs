@@ -168,13 +168,14 @@ impl<'a> StrainMeter<'a> {
                 let (mut max, mut worst) = (0.0f32, 0u32);
                 for a in first..(first + chunk).min(rest.len()) {
                     for &b in &targets[offsets[a] as usize..offsets[a + 1] as usize] {
-                        let l0 = rest[a].distance(rest[b as usize]);
+                        // |ln(l / l0)| = |ln(l^2 / l0^2)| / 2: no square roots.
+                        let l0 = rest[a].distance_squared(rest[b as usize]);
                         if l0 <= 0.0 {
                             continue;
                         }
-                        let l = posed[a].distance(posed[b as usize]);
-                        let s = if l > 0.0 { (l / l0).ln().abs() } else { RANGE };
-                        histogram[((s / BIN) as usize).min(bins - 1)] += 1;
+                        let l = posed[a].distance_squared(posed[b as usize]);
+                        let s = if l > 0.0 { 0.5 * (l / l0).ln().abs() } else { RANGE };
+                        histogram[((s * (1.0 / BIN)) as usize).min(bins - 1)] += 1;
                         if s > max {
                             (max, worst) = (s, a as u32);
                         }
@@ -191,10 +192,15 @@ impl<'a> StrainMeter<'a> {
             }
         }
         let (rest, triangles) = (self.rest, self.triangles);
+        // Twice the areas, squared: no square roots.
+        let doubled = |p: &[Vec3], t: &[u32; 3]| {
+            let [a, b, c] = t.map(|i| p[i as usize]);
+            (b - a).cross(c - a).length_squared()
+        };
         self.collapsed.par_iter_mut().zip(triangles.par_iter()).for_each(|(collapsed, t)| {
             if !*collapsed {
-                let a0 = area(rest, *t);
-                *collapsed = a0 > 0.0 && area(posed, *t) < COLLAPSE_FRACTION * a0;
+                let a0 = doubled(rest, t);
+                *collapsed = a0 > 0.0 && doubled(posed, t) < COLLAPSE_FRACTION * COLLAPSE_FRACTION * a0;
             }
         });
     }
