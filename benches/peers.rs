@@ -54,7 +54,11 @@ fn stem(p: &Path) -> String {
 }
 
 fn ours(scan: &Path, bvh: &Path, out: &Path) {
-    convert(&Options { scan: scan.into(), bvh: bvh.into(), out: out.into(), ..Options::default() }).unwrap();
+    ours_with(scan, bvh, out, bvh2gltf::skin::Method::Smooth);
+}
+
+fn ours_with(scan: &Path, bvh: &Path, out: &Path, weights: bvh2gltf::skin::Method) {
+    convert(&Options { scan: scan.into(), bvh: bvh.into(), out: out.into(), weights, ..Options::default() }).unwrap();
 }
 
 fn body_strain(path: &Path) -> StrainReport {
@@ -202,22 +206,42 @@ fn against_artist(corpus: &Path, tmp: &Path) {
                 artist[k].iter().map(|(j, w)| (to_ours[*j], *w)).collect()
             })
             .collect();
-        let mut distances: Vec<f32> = Vec::new();
-        let frames = 9;
-        for f in 0..frames {
-            let t = model.duration_secs * f as f32 / (frames - 1) as f32;
-            let mine = &model.skin(Some(t))[0];
-            let theirs = skin_with(&model, t, &influences);
-            distances.extend(mine.iter().zip(&theirs).map(|(a, b)| a.distance(*b) * 1e3));
-        }
-        distances.sort_by(f32::total_cmp);
-        let mean = distances.iter().sum::<f32>() / distances.len() as f32;
-        let p95 = distances[(distances.len() as f32 * 0.95) as usize - 1];
+        // The same skeleton and motion with the paper's weights: how far the paper's is.
+        let paper_out = tmp.join("figure_paper.glb");
+        ours_with(&scan, &motion, &paper_out, bvh2gltf::skin::Method::Paper);
+        let paper = check::read(&paper_out).unwrap();
+        let (smooth, paper) = (from_artist(&model, &influences), from_artist(&paper, &influences));
         println!(
-            "  {:<28} mean {mean:6.1} mm, p95 {p95:6.1} mm, max {:6.1} mm; artist joints as ours: {}",
+            "  {:<28} smooth: mean {:5.1} mm, p95 {:5.1} mm, max {:6.1} mm | paper: mean {:5.1} mm, p95 {:5.1} mm, max {:6.1} mm",
             stem(&motion),
-            distances.last().copied().unwrap_or(0.0),
+            smooth.0,
+            smooth.1,
+            smooth.2,
+            paper.0,
+            paper.1,
+            paper.2
+        );
+        println!(
+            "  {:<28} (artist joints as ours: {})",
+            "",
             to_ours.iter().map(|j| model.joint_name(body.skin, *j).unwrap_or_default()).collect::<Vec<_>>().join(" ")
         );
     }
+}
+
+/// Mean, p95 and largest distance (mm) between `model`'s deformation and the one the
+/// artist's `influences` give through its joint matrices, every vertex at nine frames.
+fn from_artist(model: &Model, influences: &[Vec<(usize, f32)>]) -> (f32, f32, f32) {
+    let mut distances: Vec<f32> = Vec::new();
+    let frames = 9;
+    for f in 0..frames {
+        let t = model.duration_secs * f as f32 / (frames - 1) as f32;
+        let mine = &model.skin(Some(t))[0];
+        let theirs = skin_with(model, t, influences);
+        distances.extend(mine.iter().zip(&theirs).map(|(a, b)| a.distance(*b) * 1e3));
+    }
+    distances.sort_by(f32::total_cmp);
+    let mean = distances.iter().sum::<f32>() / distances.len() as f32;
+    let p95 = distances[(distances.len() as f32 * 0.95) as usize - 1];
+    (mean, p95, distances.last().copied().unwrap_or(0.0))
 }
