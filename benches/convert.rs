@@ -55,7 +55,9 @@ fn main() {
     let out = tmp.join("out.glb");
     // The best of three conversions, as the baseline is the best of three loads (the
     // machine is shared); the peaks are those of the best run.
-    let mut best: Option<(f64, bvh2gltf::convert::Conversion, Vec<(String, usize)>, usize)> = None;
+    // (total ms, the conversion, each stage's peak, the heap before it)
+    type Run = (f64, bvh2gltf::convert::Conversion, Vec<(String, usize)>, usize);
+    let mut best: Option<Run> = None;
     for _ in 0..3 {
         let base = LIVE.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);

@@ -11,8 +11,8 @@
 //!   to the clavicles and upper arms whose joints lie nearer its skin;
 //! - the falloff is `w = (d / r)^-4`, normalised per voxel: equal shares where a voxel is as
 //!   far from two bones, the nearer bone taking over within about a limb's thickness;
-//! - the voxels' weights are averaged with their neighbours inside the solid for
-//!   [`SMOOTHING_PASSES`] rounds, which widens the blend at a joint to a few centimetres,
+//! - the voxels' weights are averaged with their neighbours inside the solid, along each
+//!   axis in turn, for [`SMOOTHING_ROUNDS`] rounds, which widens the blend at a joint to a few centimetres,
 //!   then carried a few voxels out into the air for the loose pieces around the body;
 //! - a vertex's weights are interpolated trilinearly between the voxel centres around it, so
 //!   they change continuously over the skin, and the four largest are kept continuously
@@ -41,9 +41,9 @@ const MAX_GRID_VOXELS: usize = 1 << 26;
 /// own thickness: under 1/50 for the torso's, under 1/2000 for a limb's).
 pub const BONE_REACH_FRACTION: f32 = 0.2;
 
-/// Rounds of averaging the voxels' weights with their face neighbours (a blur of about
-/// `sqrt(2 n / 7)` voxels).
-pub const SMOOTHING_PASSES: usize = 24;
+/// Rounds of averaging the voxels' weights with their neighbours along each axis in turn
+/// (a blur of about `sqrt(2 n / 3)` voxels on each axis).
+pub const SMOOTHING_ROUNDS: usize = 4;
 
 /// How many voxels out from the solid the weights are carried, for the vertices of loose
 /// pieces lying off the body; vertices further out take their weights by transfer.
@@ -114,7 +114,7 @@ struct VoxelWeights {
 
 impl VoxelWeights {
     /// The falloff of each bone's distance inside `solid`, normalised per voxel,
-    /// [`SMOOTHING_PASSES`] rounds of averaging each voxel with its solid face neighbours,
+    /// [`SMOOTHING_ROUNDS`] rounds of averaging each voxel with its solid neighbours,
     /// then carried out into the air around the solid, a layer of voxels at a time, each
     /// taking the average of its neighbours already in the field.
     fn new(solid: &Solid, bones: &[Bone], reach_m: f32) -> VoxelWeights {
@@ -134,16 +134,23 @@ impl VoxelWeights {
             .collect();
         let n = joints.len();
         let mut weights = vec![0.0f32; solid.len() * n];
-        weights.par_chunks_mut(n).enumerate().for_each(|(s, w)| {
+        // In blocks of voxels, bone by bone, so that each bone's distances are read in order.
+        const BLOCK: usize = 1024;
+        weights.par_chunks_mut(n * BLOCK).enumerate().for_each(|(block, w)| {
+            let first = block * BLOCK;
             for (b, field) in per_bone.iter().enumerate() {
-                let d = field[s];
-                if d.is_finite() {
-                    w[column[b]] += (d.max(floor) / radii[b]).powi(-FALLOFF_POWER);
+                let scale = 1.0 / radii[b];
+                for (k, d) in field[first..first + w.len() / n].iter().enumerate() {
+                    if d.is_finite() {
+                        w[k * n + column[b]] += (d.max(floor) * scale).powi(-FALLOFF_POWER);
+                    }
                 }
             }
-            let sum: f32 = w.iter().sum();
-            if sum > 0.0 {
-                w.iter_mut().for_each(|x| *x /= sum);
+            for w in w.chunks_mut(n) {
+                let sum: f32 = w.iter().sum();
+                if sum > 0.0 {
+                    w.iter_mut().for_each(|x| *x /= sum);
+                }
             }
         });
         drop(per_bone);
@@ -186,25 +193,28 @@ impl VoxelWeights {
     }
 }
 
-/// [`SMOOTHING_PASSES`] rounds of averaging each solid voxel's `n` weights with its solid
-/// face neighbours'.
+/// [`SMOOTHING_ROUNDS`] rounds of averaging each solid voxel's `n` weights with its solid
+/// neighbours along x, then along y, then along z (a box filter of three voxels on each
+/// axis in turn, kept inside the solid).
 fn smooth_inside(table: &[[u32; 6]], weights: &mut Vec<f32>, n: usize) {
     let mut next = vec![0.0f32; weights.len()];
-    for _ in 0..SMOOTHING_PASSES {
-        next.par_chunks_mut(n).enumerate().for_each(|(s, out)| {
-            out.copy_from_slice(&weights[s * n..(s + 1) * n]);
-            let mut count = 1.0f32;
-            for t in table[s].iter().filter(|t| **t != u32::MAX).map(|t| *t as usize) {
-                for (o, w) in out.iter_mut().zip(&weights[t * n..(t + 1) * n]) {
-                    *o += w;
+    for _ in 0..SMOOTHING_ROUNDS {
+        for axis in 0..3 {
+            next.par_chunks_mut(n).enumerate().for_each(|(s, out)| {
+                out.copy_from_slice(&weights[s * n..(s + 1) * n]);
+                let mut count = 1.0f32;
+                for &t in &table[s][2 * axis..2 * axis + 2] {
+                    if t != u32::MAX {
+                        let t = t as usize;
+                        out.iter_mut().zip(&weights[t * n..(t + 1) * n]).for_each(|(o, w)| *o += w);
+                        count += 1.0;
+                    }
                 }
-                count += 1.0;
-            }
-            out.iter_mut().for_each(|o| *o /= count);
-        });
-        std::mem::swap(weights, &mut next);
+                out.iter_mut().for_each(|o| *o /= count);
+            });
+            std::mem::swap(weights, &mut next);
+        }
     }
-    drop(next);
 }
 
 /// The weights carried out from the solid into the air around it, [`REACH_VOXELS`] layers
