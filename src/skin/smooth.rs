@@ -12,8 +12,9 @@
 //! - the falloff is `w = (d / r)^-4`, normalised per voxel: equal shares where a voxel is as
 //!   far from two bones, the nearer bone taking over within about a limb's thickness;
 //! - the voxels' weights are averaged with their neighbours inside the solid, along each
-//!   axis in turn, for [`SMOOTHING_ROUNDS`] rounds, which widens the blend at a joint to a few centimetres,
-//!   then carried a few voxels out into the air for the loose pieces around the body;
+//!   axis in turn, for [`SMOOTHING_ROUNDS`] rounds, which widens the blend at a joint to a
+//!   few centimetres, then carried a few voxels out into the air for the loose pieces around
+//!   the body;
 //! - a vertex's weights are interpolated trilinearly between the voxel centres around it, so
 //!   they change continuously over the skin, and the four largest are kept continuously
 //!   ([`Influences::top_four`]).
