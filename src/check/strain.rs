@@ -79,13 +79,14 @@ fn area(p: &[Vec3], t: [u32; 3]) -> f32 {
 
 /// Per vertex, the first vertex at the same position (bit for bit).
 fn weld(positions: &[Vec3]) -> Vec<u32> {
-    let key = |i: u32| positions[i as usize].to_array().map(f32::to_bits);
-    let mut order: Vec<u32> = (0..positions.len() as u32).collect();
-    order.par_sort_unstable_by_key(|&i| (key(i), i));
+    // The keys beside their vertex numbers, so that sorting reads memory in order.
+    let mut keyed: Vec<([u32; 3], u32)> =
+        positions.par_iter().enumerate().map(|(i, p)| (p.to_array().map(f32::to_bits), i as u32)).collect();
+    keyed.par_sort_unstable();
     let mut welded = vec![0u32; positions.len()];
-    for run in order.chunk_by(|a, b| key(*a) == key(*b)) {
-        for &i in run {
-            welded[i as usize] = run[0];
+    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
+        for &(_, i) in run {
+            welded[i as usize] = run[0].1;
         }
     }
     welded
