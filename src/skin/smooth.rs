@@ -44,7 +44,7 @@ pub const BONE_REACH_FRACTION: f32 = 0.2;
 
 /// Rounds of averaging the voxels' weights with their neighbours along each axis in turn
 /// (a blur of about `sqrt(2 n / 3)` voxels on each axis).
-pub const SMOOTHING_ROUNDS: usize = 4;
+pub const SMOOTHING_ROUNDS: usize = 10;
 
 /// How many voxels out from the solid the weights are carried, for the vertices of loose
 /// pieces lying off the body; vertices further out take their weights by transfer.
