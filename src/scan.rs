@@ -59,6 +59,8 @@ pub struct Survey {
     pub joints: BTreeMap<BodyJoint, Vec3>,
     /// The same joints in the file's coordinates and units.
     pub joints_file: BTreeMap<BodyJoint, Vec3>,
+    /// Per joint, the landmarks and the rule that placed it.
+    pub joint_sources: BTreeMap<BodyJoint, crate::body::measure::JointSource>,
     /// Vertices, triangles and seams of the file.
     pub mesh: MeshSummary,
     /// Every connected piece and how it is used, largest first.
@@ -205,6 +207,7 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, 
         measurements: measured.measurements.clone(),
         joints: measured.skeleton.iter().collect(),
         joints_file: measured.skeleton.iter().map(|(j, p)| (j, frame.file_from_scene(p))).collect(),
+        joint_sources: measured.joint_sources.clone(),
         mesh: MeshSummary {
             vertices: mesh.positions.len(),
             triangles: mesh.triangles.len(),

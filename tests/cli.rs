@@ -130,6 +130,14 @@ fn measure_json_has_the_fixed_keys_and_finds_the_joints() {
         let d: f64 = (0..3).map(|i| (got[i].as_f64().unwrap() - want[i].as_f64().unwrap()).powi(2)).sum::<f64>().sqrt();
         assert!(d <= 0.01 * 1.75, "{name}: {got} vs {want}");
     }
+    // Every joint says what placed it.
+    let sources = json["joint_sources"].as_object().unwrap();
+    assert_eq!(sources.keys().collect::<Vec<_>>(), joints.keys().collect::<Vec<_>>());
+    for (name, source) in sources {
+        assert!(!source["rule"].as_str().unwrap().is_empty(), "{name}: {source}");
+        assert!(!source["landmarks"].as_array().unwrap().is_empty(), "{name}: {source}");
+    }
+    assert!(sources["leftUpperLeg"]["landmarks"].as_array().unwrap().contains(&"crotch".into()));
 }
 
 #[test]

@@ -11,13 +11,13 @@ use std::collections::BTreeMap;
 use glam::Vec3;
 use serde::Serialize;
 
-use super::joint::Skeleton;
+use super::joint::{BodyJoint, Skeleton};
 use super::slice::{self, Contour, Section};
 use crate::error::Mismatch;
 
 mod place;
 
-use place::{measurements, place_arms, place_legs, place_trunk};
+use place::{measurements, place_arms, place_legs, place_trunk, Placement};
 
 /// The most horizontal slices through the body: about 4 mm apart on an adult.
 const MAX_SLICES: usize = 400;
@@ -130,9 +130,20 @@ pub struct Measured {
     /// The joints, scene space.
     #[serde(skip)]
     pub skeleton: Skeleton,
+    /// Per joint, the landmarks and the rule that placed it.
+    pub joint_sources: BTreeMap<BodyJoint, JointSource>,
     /// Per vertex of the mesh, its part (`None` for vertices not in the body).
     #[serde(skip)]
     pub parts: Vec<Option<Part>>,
+}
+
+/// What placed a joint: the landmarks it was found from and the rule applied to them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointSource {
+    /// The landmarks, sections and joints the rule reads.
+    pub landmarks: Vec<&'static str>,
+    /// The rule, with its figures.
+    pub rule: String,
 }
 
 /// The slices and what was found in them.
@@ -217,10 +228,11 @@ fn none_found(expected: &'static str) -> Mismatch {
 /// A [`Mismatch`] naming what was looked for and not found.
 pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Result<Measured, Mismatch> {
     let found = slice_and_segment(positions, weld, triangles)?;
-    let mut skeleton = Skeleton::default();
-    place_legs(&found, &mut skeleton)?;
-    place_trunk(&found, &mut skeleton)?;
-    let arms = place_arms(&found, &mut skeleton)?;
+    let mut placed = Placement::default();
+    place_legs(&found, &mut placed)?;
+    place_trunk(&found, &mut placed)?;
+    let arms = place_arms(&found, &mut placed)?;
+    let Placement { skeleton, sources } = placed;
     let angle = arms.angles_deg.iter().sum::<f32>() / arms.angles_deg.len().max(1) as f32;
     let pose = if angle < 25.0 {
         Pose::T
@@ -235,6 +247,7 @@ pub fn measure(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]]) -> Resu
         landmarks: Landmarks { crotch_m: found.crotch_y, armpit_m: found.armpit_y, neck_m: found.neck_y },
         measurements,
         skeleton,
+        joint_sources: sources,
         parts: found.parts,
     })
 }

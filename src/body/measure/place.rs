@@ -6,13 +6,27 @@ use std::collections::BTreeMap;
 
 use glam::{Vec2, Vec3};
 
-use super::{fraction, none_found, to_3d, Found, Measurements, Part};
+use super::{fraction, none_found, to_3d, Found, JointSource, Measurements, Part};
 use crate::body::joint::{BodyJoint, Side, Skeleton};
 use crate::body::slice::{self, Contour, Plane};
 use crate::error::Mismatch;
 
+/// The joints as they are placed, each with what placed it.
+#[derive(Debug, Default)]
+pub(super) struct Placement {
+    pub(super) skeleton: Skeleton,
+    pub(super) sources: BTreeMap<BodyJoint, JointSource>,
+}
+
+impl Placement {
+    fn set(&mut self, joint: BodyJoint, at: Vec3, landmarks: &[&'static str], rule: String) {
+        self.skeleton.set(joint, at);
+        self.sources.insert(joint, JointSource { landmarks: landmarks.to_vec(), rule });
+    }
+}
+
 /// Hip, knee, ankle, ball and toe tip of each leg, from horizontal leg sections.
-pub(super) fn place_legs(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+pub(super) fn place_legs(found: &Found<'_>, placed: &mut Placement) -> Result<(), Mismatch> {
     let (slices, height, crotch_y) = (&found.slices, found.height, found.crotch_y);
     let hip_y = fraction::HIP * crotch_y;
     let leg_at = |side: usize, y: f32| -> Option<Vec3> {
@@ -28,33 +42,68 @@ pub(super) fn place_legs(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(
         let leg = BodyJoint::leg(body_side);
         let below_crotch = crotch_y - 0.02 * height;
         let thigh = leg_at(side, below_crotch).ok_or(none_found("a thigh section below the crotch"))?;
-        skeleton.set(leg.upper_leg, Vec3::new(thigh.x, hip_y, thigh.z));
+        placed.set(
+            leg.upper_leg,
+            Vec3::new(thigh.x, hip_y, thigh.z),
+            &["crotch", "thigh section 2% of stature below the crotch"],
+            format!("at {} x the crotch height, over the thigh section's centre", fraction::HIP),
+        );
         let knee = leg_at(side, fraction::KNEE * crotch_y).ok_or(none_found("a leg section at the knee"))?;
-        skeleton.set(leg.lower_leg, knee);
+        placed.set(
+            leg.lower_leg,
+            knee,
+            &["crotch", "leg section at the knee"],
+            format!("the leg section's centre at {} x the crotch height", fraction::KNEE),
+        );
         let ankle = leg_at(side, fraction::ANKLE * height).ok_or(none_found("a leg section at the ankle"))?;
-        skeleton.set(leg.foot, ankle);
+        placed.set(
+            leg.foot,
+            ankle,
+            &["leg section at the ankle"],
+            format!("the leg section's centre at {} of stature", fraction::ANKLE),
+        );
         let part = if side == 0 { Part::LeftLeg } else { Part::RightLeg };
         let (toes, tip) = foot(found.positions, &found.parts, part, height).ok_or(none_found("a foot on the floor"))?;
-        skeleton.set(leg.toes, toes);
-        skeleton.set(leg.tip, tip);
+        placed.set(
+            leg.toes,
+            toes,
+            &["sole (the foot's vertices within 4% of stature of the floor)"],
+            format!("the sole's middle {} of the way from heel to toe tip, 2% of stature up", fraction::BALL),
+        );
+        placed.set(leg.tip, tip, &["sole"], "the sole's foremost point".into());
     }
     Ok(())
 }
 
 /// Hips, spine, chest, neck, head and the crown, on the torso's centre line.
-pub(super) fn place_trunk(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<(), Mismatch> {
+pub(super) fn place_trunk(found: &Found<'_>, placed: &mut Placement) -> Result<(), Mismatch> {
     let (height, neck_y) = (found.height, found.neck_y);
     let hips_y = fraction::HIP * found.crotch_y + 0.015 * height;
     let hips = found.centre_at(hips_y).ok_or(none_found("a pelvis section"))?;
-    skeleton.set(BodyJoint::Hips, hips);
+    let centre = |what: &str| format!("the torso section's centre {what}");
+    placed.set(
+        BodyJoint::Hips,
+        hips,
+        &["crotch", "pelvis section"],
+        centre(&format!("at {} x the crotch height plus 1.5% of stature", fraction::HIP)),
+    );
     let neck_base = neck_y - 0.01 * height;
     let at = |y: f32, what: &'static str| found.centre_at(y).ok_or(none_found(what));
-    skeleton.set(BodyJoint::Spine, at(hips_y + 0.35 * (neck_base - hips_y), "a spine section")?);
-    skeleton.set(BodyJoint::Chest, at(hips_y + 0.70 * (neck_base - hips_y), "a chest section")?);
-    skeleton.set(BodyJoint::Neck, at(neck_base, "a neck section")?);
-    skeleton.set(BodyJoint::Head, at(neck_y + 0.05 * height, "a head section")?);
+    let spine = at(hips_y + 0.35 * (neck_base - hips_y), "a spine section")?;
+    placed.set(BodyJoint::Spine, spine, &["hips", "neck"], centre("35% of the way from the hips to the neck base"));
+    let chest = at(hips_y + 0.70 * (neck_base - hips_y), "a chest section")?;
+    placed.set(BodyJoint::Chest, chest, &["hips", "neck"], centre("70% of the way from the hips to the neck base"));
+    let neck = at(neck_base, "a neck section")?;
+    placed.set(BodyJoint::Neck, neck, &["neck"], centre("1% of stature below the neck (its narrowest section)"));
+    let head = at(neck_y + 0.05 * height, "a head section")?;
+    placed.set(BodyJoint::Head, head, &["neck"], "the head section's centre 5% of stature above the neck".into());
     let top = found.slices.sections.last().and_then(|s| s.contours.first()).map(|c| c.centre()).unwrap_or(Vec2::ZERO);
-    skeleton.set(BodyJoint::HeadTop, Vec3::new(top.x, height, top.y));
+    placed.set(
+        BodyJoint::HeadTop,
+        Vec3::new(top.x, height, top.y),
+        &["crown"],
+        "the top section's centre, at stature".into(),
+    );
     Ok(())
 }
 
@@ -68,7 +117,7 @@ pub(super) struct ArmFigures {
 
 /// Clavicle, shoulder, elbow, wrist and fingertip of each arm, from sections across the
 /// arm's own axis.
-pub(super) fn place_arms(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<ArmFigures, Mismatch> {
+pub(super) fn place_arms(found: &Found<'_>, placed: &mut Placement) -> Result<ArmFigures, Mismatch> {
     let (positions, weld, height, armpit_y, neck_y) =
         (found.positions, found.weld, found.height, found.armpit_y, found.neck_y);
     let central = found.central();
@@ -132,11 +181,29 @@ pub(super) fn place_arms(found: &Found<'_>, skeleton: &mut Skeleton) -> Result<A
         let clavicle_y = neck_y - 0.04 * height;
         let clavicle = found.centre_at(clavicle_y).unwrap_or(Vec3::new(0.0, clavicle_y, 0.0));
         let joints = BodyJoint::arm(body_side);
-        skeleton.set(joints.shoulder, Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z));
-        skeleton.set(joints.upper_arm, shoulder_joint);
-        skeleton.set(joints.lower_arm, elbow);
-        skeleton.set(joints.hand, wrist);
-        skeleton.set(joints.tip, tip);
+        placed.set(
+            joints.shoulder,
+            Vec3::new(sign * 0.016 * height, clavicle_y, clavicle.z),
+            &["neck"],
+            "1.6% of stature from the midline, 4% of stature below the neck, at the torso's depth there".into(),
+        );
+        placed.set(
+            joints.upper_arm,
+            shoulder_joint,
+            &["armpit", "torso side 2% of stature below the armpit", "upper-arm sections"],
+            format!(
+                "on the upper arm's axis (through its sections at {f1:.2} and {:.2} of the way to the fingertip), where \
+                 it meets the torso's side {} of stature in (an arm held out) or at {} of stature (an arm that hangs)",
+                f1 + 0.14,
+                fraction::SHOULDER_INSET,
+                fraction::SHOULDER
+            ),
+        );
+        let along_arm =
+            |f: f32| format!("the arm section's centre {f} of the way from the shoulder joint to the fingertip");
+        placed.set(joints.lower_arm, elbow, &["shoulder joint", "fingertip"], along_arm(fraction::ELBOW));
+        placed.set(joints.hand, wrist, &["shoulder joint", "fingertip"], along_arm(fraction::WRIST));
+        placed.set(joints.tip, tip, &["shoulder joint"], "the arm's vertex farthest from the shoulder joint".into());
     }
     Ok(figures)
 }
