@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{corpus, corpus_motions, node, root, run, textured_mannequin, tiny_png};
+use crate::util::{corpus, corpus_bodies, corpus_motions, node, root, run, textured_mannequin, tiny_png};
 
 /// three.js must place every vertex within this fraction of the bounding-box diagonal of
 /// the crate's own skinning.
@@ -131,12 +131,7 @@ fn every_corpus_body_with_every_corpus_motion() {
     let test = "every_corpus_body_with_every_corpus_motion";
     let Some(corpus) = corpus(test) else { return };
     let dir = temp_dir("corpus");
-    let mut bodies: Vec<PathBuf> = std::fs::read_dir(corpus.join("bodies"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "obj"))
-        .collect();
-    bodies.sort();
+    let bodies = corpus_bodies(&corpus);
     for body in &bodies {
         for motion in corpus_motions(&corpus) {
             let name = format!(

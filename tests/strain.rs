@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::util::{corpus, corpus_motions, root, run};
+use crate::util::{corpus, corpus_bodies, corpus_motions, root, run};
 
 /// p99 and p99.9 of the body's strain when `scan` + `bvh` are converted with `weights`.
 fn strain(scan: &Path, bvh: &Path, weights: &str, dir: &Path) -> (f64, f64) {
@@ -81,12 +81,7 @@ fn smooth_weights_stretch_every_corpus_pair_less() {
     let test = "smooth_weights_stretch_every_corpus_pair_less";
     let Some(corpus) = corpus(test) else { return };
     let dir = temp_dir("corpus");
-    let mut bodies: Vec<PathBuf> = std::fs::read_dir(corpus.join("bodies"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "obj"))
-        .collect();
-    bodies.sort();
+    let bodies = corpus_bodies(&corpus);
     let mut rows = Vec::new();
     println!("pair | p99 p99.9");
     for body in &bodies {

@@ -38,10 +38,19 @@ pub fn corpus(test: &str) -> Option<PathBuf> {
 
 /// Every corpus motion, sorted by name.
 pub fn corpus_motions(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("motions"))
-        .expect("read corpus motions")
+    corpus_files(dir, "motions", "bvh")
+}
+
+/// Every corpus body given as OBJ, sorted by name.
+pub fn corpus_bodies(dir: &Path) -> Vec<PathBuf> {
+    corpus_files(dir, "bodies", "obj")
+}
+
+fn corpus_files(dir: &Path, folder: &str, ext: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join(folder))
+        .unwrap_or_else(|e| panic!("read corpus {folder}: {e}"))
         .map(|e| e.expect("dir entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+        .filter(|p| p.extension().is_some_and(|e| e == ext))
         .collect();
     files.sort();
     files

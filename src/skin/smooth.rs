@@ -84,9 +84,9 @@ pub fn bones(chains: &Chains, top_y: f32) -> Vec<Bone> {
 /// Each bone's thickness: the median distance to it of the surface voxels (solid voxels
 /// with air beside them) that are nearer to it than to any other bone; bones that are nearest
 /// to no surface voxel take the median of the others.
-fn radii(solid: &Solid, per_bone: &[Vec<f32>], floor: f32) -> Vec<f32> {
+fn radii(table: &[[u32; 6]], per_bone: &[Vec<f32>], floor: f32) -> Vec<f32> {
     let mut owned: Vec<Vec<f32>> = vec![Vec::new(); per_bone.len()];
-    for s in (0..solid.len()).filter(|&s| solid.face_neighbours(s).count() < 6) {
+    for s in (0..table.len()).filter(|&s| table[s].contains(&u32::MAX)) {
         let nearest = (0..per_bone.len()).map(|b| (per_bone[b][s], b)).min_by(|x, y| x.0.total_cmp(&y.0));
         if let Some((d, b)) = nearest.filter(|(d, _)| d.is_finite()) {
             owned[b].push(d.max(floor));
@@ -122,7 +122,8 @@ impl VoxelWeights {
         let per_bone: Vec<Vec<f32>> =
             bones.par_iter().map(|b| solid.distances_from_segment(b.from, b.to, reach_m)).collect();
         let floor = 0.5 * solid.grid.cell;
-        let radii = radii(solid, &per_bone, floor);
+        let table = solid.neighbour_table();
+        let radii = radii(&table, &per_bone, floor);
         let mut joints: Vec<u16> = Vec::new();
         let column: Vec<usize> = bones
             .iter()
@@ -155,7 +156,6 @@ impl VoxelWeights {
             }
         });
         drop(per_bone);
-        let table = solid.neighbour_table();
         smooth_inside(&table, &mut weights, n);
         let (slot, weights) = carry_out(solid, &table, weights, n);
         VoxelWeights { grid: solid.grid.clone(), slot, joints, weights }

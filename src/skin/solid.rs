@@ -80,18 +80,14 @@ impl Grid {
 
     /// The voxel holding `p`, if inside the grid.
     pub fn voxel(&self, p: Vec3) -> Option<[usize; 3]> {
-        let q = (p - self.origin) / self.cell;
+        self.voxel_in_units((p - self.origin) / self.cell)
+    }
+
+    /// The voxel holding `q`, given in voxel units from the origin, if inside the grid.
+    fn voxel_in_units(&self, q: Vec3) -> Option<[usize; 3]> {
         let c = [floor(q.x), floor(q.y), floor(q.z)];
         let ok = (0..3).all(|a| c[a] >= 0.0 && (c[a] as usize) < self.dims[a]);
         ok.then(|| c.map(|x| x as usize))
-    }
-
-    /// The linear index of the voxel holding `q`, given in voxel units from the origin, if
-    /// inside the grid.
-    fn voxel_in_units(&self, q: Vec3) -> Option<usize> {
-        let c = [floor(q.x), floor(q.y), floor(q.z)];
-        let ok = (0..3).all(|a| c[a] >= 0.0 && (c[a] as usize) < self.dims[a]);
-        ok.then(|| self.index(c.map(|x| x as usize)))
     }
 
     /// The centre of voxel `c`.
@@ -180,9 +176,8 @@ impl Solid {
         self.voxels[s]
     }
 
-    /// Per solid voxel, the solid voxels sharing a face with it (`u32::MAX` where there is
-    /// none): the table [`Solid::face_neighbours`] reads, for loops that visit every voxel
-    /// many times.
+    /// Per solid voxel, the solid voxels sharing a face with it, below and above along x, y
+    /// and z (`u32::MAX` where there is none).
     pub fn neighbour_table(&self) -> Vec<[u32; 6]> {
         (0..self.len())
             .into_par_iter()
@@ -202,15 +197,6 @@ impl Solid {
                 out
             })
             .collect()
-    }
-
-    /// The solid voxels sharing a face with solid voxel `s`.
-    pub fn face_neighbours(&self, s: usize) -> impl Iterator<Item = usize> + '_ {
-        self.grid
-            .face_neighbours(self.voxels[s])
-            .filter_map(|i| self.slot.get(i).copied())
-            .filter(|&t| t != u32::MAX)
-            .map(|t| t as usize)
     }
 
     /// Shortest distances inside the solid from the segment `a -> b` to every solid voxel's
@@ -302,7 +288,12 @@ fn trace(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], surface: &[Ato
                 for (axis, found) in found.iter_mut().enumerate() {
                     cross(grid.dims, q, axis, found);
                 }
-                for i in q.iter().filter_map(|q| grid.voxel_in_units(*q)).chain(surface_samples(grid, q)) {
+                for i in q
+                    .iter()
+                    .filter_map(|q| grid.voxel_in_units(*q))
+                    .map(|c| grid.index(c))
+                    .chain(surface_samples(grid, q))
+                {
                     surface[i].store(true, Ordering::Relaxed);
                 }
             }
@@ -402,7 +393,7 @@ fn surface_samples(grid: &Grid, q: [Vec3; 3]) -> impl Iterator<Item = usize> + '
     let n = if longest <= 0.25 { 0 } else { (2.0 * longest.sqrt()).ceil().min(4096.0) as usize };
     (0..=n).flat_map(move |i| (0..=(n - i)).map(move |j| (i, j))).filter(move |_| n > 0).filter_map(move |(i, j)| {
         let (a, b) = (i as f32 / n as f32, j as f32 / n as f32);
-        grid.voxel_in_units(q[0] + (q[1] - q[0]) * a + (q[2] - q[0]) * b)
+        grid.voxel_in_units(q[0] + (q[1] - q[0]) * a + (q[2] - q[0]) * b).map(|c| grid.index(c))
     })
 }
 
