@@ -18,6 +18,11 @@ pub struct Track {
     pub rotations: Vec<Quat>,
     /// Local translation per frame (the root, and joints with position channels).
     pub translations: Option<Vec<Vec3>>,
+    /// The clip frames the rotation keys stand at, when a reduction kept only some
+    /// (`None`: one key per frame).
+    pub rotation_frames: Option<Vec<u32>>,
+    /// The clip frames the translation keys stand at, as for rotations.
+    pub translation_frames: Option<Vec<u32>>,
 }
 
 /// The animation: key times and a track per BVH joint.
@@ -54,7 +59,7 @@ pub fn bake(bvh: &Bvh, fit: &Fit) -> Clip {
                     t.push(if joint.is_root() { fit.root_translation(local) } else { fit.scale[j] * c.vector(local) });
                 }
             }
-            Track { rotations, translations }
+            Track { rotations, translations, rotation_frames: None, translation_frames: None }
         })
         .collect();
     Clip { times_secs, tracks }

@@ -15,11 +15,13 @@ use serde::Serialize;
 
 use crate::body::joint::BodyJoint;
 use crate::body::orient::Given;
+use crate::check::TOLERANCE_M;
 use crate::dress::{self, GarmentReport};
 use crate::error::{Error, Mismatch, Result};
-use crate::expect::{self, CheckReport};
+use crate::expect::{self, CheckReport, Expected};
 use crate::export::{self, Asset, Format};
 use crate::fit::{self, BoneReport, Role};
+use crate::motion::{self, MotionReport};
 use crate::scan::{survey_mesh, Survey};
 use crate::skin;
 
@@ -46,6 +48,11 @@ pub struct Options {
     pub report: Option<PathBuf>,
     /// Garments, in the scan's coordinates and units, each written as a mesh of its own.
     pub garments: Vec<PathBuf>,
+    /// Resample the motion to this many frames a second.
+    pub fps: Option<f64>,
+    /// Drop keys while every vertex stays within this many millimetres of the full-rate
+    /// deformation.
+    pub max_error_mm: Option<f32>,
 }
 
 /// The report of a conversion (`--report`).
@@ -66,6 +73,8 @@ pub struct Report {
     /// Per garment: vertices, how many matched the body directly, how many were filled in,
     /// and how much lies inside the body.
     pub garments: Vec<GarmentReport>,
+    /// The motion: rate, keys, reduction.
+    pub motion: MotionReport,
     /// The check.
     pub check: CheckReport,
 }
@@ -112,11 +121,18 @@ impl Stages<'_> {
 /// kept out of the body (every other one is a frame the check compares by default).
 const DRESS_POSES: usize = 17;
 
-/// How many stages [`convert_with_progress`] reports.
-pub const STAGES: u64 = 11;
+/// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
+/// feet and the key reduction run only when asked for).
+pub fn stage_count(options: &Options) -> u64 {
+    11 + u64::from(options.fps.is_some()) + u64::from(options.max_error_mm.is_some())
+}
+
+/// What the key reduction keeps in hand below the error asked for, for the rounding of the
+/// written floats and of the engines' arithmetic, metres.
+const REDUCTION_MARGIN_M: f32 = 1e-5;
 
 /// [`convert`], calling `on_stage` with each stage's name as it starts (for a progress
-/// display; there are [`STAGES`] of them).
+/// display; there are [`stage_count`] of them).
 ///
 /// # Errors
 /// As [`convert`].
@@ -169,7 +185,17 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let weights = stages.run("weight", || {
         skin::compute(options.weights, &bvh, &fit, &scene, &mesh.triangles, &body.parts, body.stature_m)
     });
-    let clip = stages.run("bake", || crate::bake::bake(&bvh, &fit));
+    let moving = match options.fps {
+        Some(fps) => Some(
+            stages
+                .run("resample", || motion::resample::resample(&bvh, fps))
+                .map_err(|problem| Error::Usage { path: None, problem })?,
+        ),
+        None => None,
+    };
+    let moving = moving.as_ref().unwrap_or(&bvh);
+    let expected = Expected::anchored(moving, &bvh, &fit, body.skeleton.lowest_y());
+    let full = stages.run("bake", || crate::bake::bake(moving, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
     let texture = export::mesh::texture(&mesh, &options.scan, &mut warnings);
@@ -177,20 +203,32 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     // kept outside of.
     let body_surface: Vec<[u32; 3]> =
         mesh.triangles.iter().filter(|t| t.iter().all(|&v| body.parts[v as usize].is_some())).copied().collect();
-    let floor_y = body.skeleton.lowest_y();
     let (garment_meshes, mut garment_reports) = stages.run("dress", || {
         let surface =
             skin::garment::BodySurface { positions: &scene, triangles: &body_surface, influences: &weights.influences };
-        let poses =
-            if garments.is_empty() { Vec::new() } else { expect::skinning_at(&bvh, &fit, floor_y, DRESS_POSES) };
+        let poses = if garments.is_empty() { Vec::new() } else { expected.skinning_at(DRESS_POSES) };
         dress::dress(&garments, &body.frame, &surface, body.stature_m, &poses, &mut warnings)
     });
     let body_mesh = stages.run("prepare mesh", || {
         export::mesh::prepare(body_name, &mesh, &body.frame, &scene, &weights.influences, texture)
     });
+    let meshes: Vec<_> = std::iter::once(body_mesh).chain(garment_meshes).collect();
+    let joints = export::joint_nodes(&bvh, &fit);
+    let (clip, reduction) = match options.max_error_mm {
+        Some(mm) => {
+            let margin = (mm * 1e-3 - REDUCTION_MARGIN_M).max(0.0);
+            let (clip, report) = stages.run("reduce keys", || motion::reduce::reduce(&full, &joints, &meshes, margin));
+            (clip, Some(report))
+        }
+        None => (full.clone(), None),
+    };
+    let mut motion_report =
+        MotionReport::new(&bvh, options.fps, &full, &clip, &joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>());
+    motion_report.reduction = reduction;
+    drop(full);
     let asset = Asset {
-        meshes: std::iter::once(body_mesh).chain(garment_meshes).collect(),
-        joints: export::joint_nodes(&bvh, &fit),
+        meshes,
+        joints,
         clip,
         clip_name: options.bvh.file_stem().map_or("motion".into(), |s| s.to_string_lossy().into_owned()),
     };
@@ -206,8 +244,20 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     }
     let check = stages.run("check", || {
         let written = expect::Written { meshes: &meshes, body_surface: &body_surface };
-        expect::compare(&options.out, &bvh, &fit, floor_y, written, &clip.times_secs, options.check_frames)
+        let n = clip.times_secs.len();
+        let measured = options.check_frames.frames(n);
+        // A reduced clip is compared at every frame time: that is its promise.
+        let (compared, tolerance_m) = match options.max_error_mm {
+            Some(mm) => (CheckFrames::All.frames(n), mm * 1e-3),
+            None => (measured.clone(), TOLERANCE_M),
+        };
+        let plan = expect::Plan { times_secs: &clip.times_secs, compared, measured, tolerance_m };
+        expect::compare(&options.out, &expected, written, &plan)
     })?;
+    if let Some(r) = &mut motion_report.reduction {
+        r.checked_mm = Some(check.max_difference_mm);
+    }
+    warnings.extend(check.outside.warnings().into_iter().map(|w| format!("{}: {w}", options.out.display())));
     for g in &mut garment_reports {
         g.inside = check.inside.iter().find(|(name, _)| *name == g.name).map(|(_, r)| *r);
     }
@@ -224,6 +274,7 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
             bones: fit.bones.clone(),
             weights: weight_report,
             garments: garment_reports,
+            motion: motion_report,
             check,
         },
     })

@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::bvh::pose::{self, Transform};
 use crate::bvh::Bvh;
-use crate::check::{self, Enclosure, FileReport, InsideReport, StrainReport, TOLERANCE_M};
+use crate::check::{self, Enclosure, FileReport, InsideReport, StrainReport};
 use crate::error::{Error, Mismatch, Result};
 use crate::export::SkinnedMesh;
 use crate::fit::Fit;
@@ -64,6 +64,10 @@ pub struct CheckReport {
     /// Per garment (every mesh after the body), how much of it lies inside the body at rest
     /// and at the compared frames, in the file's deformation.
     pub inside: Vec<(String, InsideReport)>,
+    /// The joints outside the body's surface, at rest and in motion.
+    pub outside: OutsideReport,
+    /// Bytes of the file's animation data (key times and values).
+    pub animation_bytes: usize,
     /// The tolerance, millimetres.
     pub tolerance_mm: f32,
     /// True when every figure is within tolerance.
@@ -87,9 +91,16 @@ impl<'a> Expected<'a> {
     /// The poses of `bvh` on `fit`'s coincided skeleton; `floor_y` is the body's lowest
     /// joint height.
     pub fn new(bvh: &'a Bvh, fit: &'a Fit, floor_y: f32) -> Self {
+        Self::anchored(bvh, bvh, fit, floor_y)
+    }
+
+    /// The poses of `bvh`, an edit of the motion `read`, with the root anchored by `read`'s
+    /// first frame (as the coincidence anchored it), so that an edit of the first frame
+    /// moves the body where the edit means and not the whole motion with it.
+    pub fn anchored(bvh: &'a Bvh, read: &Bvh, fit: &'a Fit, floor_y: f32) -> Self {
         let c = fit.scene_from_bvh;
         let mut first = Vec::new();
-        pose::world_transforms(bvh, bvh.motion.frame(0), fit.reading, &mut first);
+        pose::world_transforms(read, read.motion.frame(0), fit.reading, &mut first);
         // The root's anchor: over the origin in the first frame, at the height that puts the
         // first frame's lowest joint on the body's lowest joint.
         let first_root = bvh.roots().next().map_or(Vec3::ZERO, |r| c.vector(first[r.index()].translation));
@@ -129,16 +140,20 @@ impl<'a> Expected<'a> {
         }
         out.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation)).collect()
     }
-}
 
-/// Skinning matrices (`model_from_joint * joint_from_model` in the bind pose) at `count`
-/// frames spread evenly from the motion's first frame to its last.
-pub fn skinning_at(bvh: &Bvh, fit: &Fit, floor_y: f32, count: usize) -> Vec<Vec<Mat4>> {
-    let n = bvh.motion.frame_count();
-    let mut frames: Vec<usize> = (0..count).map(|k| k * n.saturating_sub(1) / (count - 1).max(1)).collect();
-    frames.dedup();
-    let expected = Expected::new(bvh, fit, floor_y);
-    frames.iter().map(|&f| expected.skinning(f)).collect()
+    /// The motion's frames.
+    pub fn frame_count(&self) -> usize {
+        self.bvh.motion.frame_count()
+    }
+
+    /// Skinning matrices at `count` frames spread evenly from the motion's first frame to its
+    /// last.
+    pub fn skinning_at(&self, count: usize) -> Vec<Vec<Mat4>> {
+        let n = self.frame_count();
+        let mut frames: Vec<usize> = (0..count).map(|k| k * n.saturating_sub(1) / (count - 1).max(1)).collect();
+        frames.dedup();
+        frames.iter().map(|&f| self.skinning(f)).collect()
+    }
 }
 
 /// The meshes as written, in file order, the body first.
@@ -151,21 +166,79 @@ pub struct Written<'a> {
     pub body_surface: &'a [[u32; 3]],
 }
 
+/// Which frames the check looks at and how close it asks the file to be.
+#[derive(Debug, Clone)]
+pub struct Plan<'a> {
+    /// The clip's frame times, seconds.
+    pub times_secs: &'a [f32],
+    /// Frames compared vertex by vertex with the pipeline's deformation.
+    pub compared: Vec<usize>,
+    /// Frames at which the strain, the garments inside the body and the joints outside it
+    /// are measured.
+    pub measured: Vec<usize>,
+    /// The largest distance allowed, metres.
+    pub tolerance_m: f32,
+}
+
+/// The skeleton against the skin: the joints outside the body's surface, at rest and at the
+/// measured frames.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct OutsideReport {
+    /// Joints outside the body in the bind pose.
+    pub at_rest: Vec<String>,
+    /// Per measured frame with a joint outside that is inside at rest: the frame and those
+    /// joints.
+    pub frames: Vec<OutsideFrame>,
+}
+
+/// The joints a frame pushes through the skin.
+#[derive(Debug, Clone, Serialize)]
+pub struct OutsideFrame {
+    /// The clip frame.
+    pub frame: usize,
+    /// Its time, seconds.
+    pub time_secs: f32,
+    /// The joints outside the body.
+    pub joints: Vec<String>,
+}
+
+impl OutsideReport {
+    /// One line per joint the motion pushes through the skin, at the first frame it does.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut seen = std::collections::BTreeSet::new();
+        let mut out = Vec::new();
+        for f in &self.frames {
+            for j in &f.joints {
+                if seen.insert(j.clone()) {
+                    out.push(format!(
+                        "joint {j} lies outside the skin at frame {} ({:.3} s), though inside it at rest",
+                        f.frame, f.time_secs
+                    ));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The names of the joints of skin 0 outside `enclosure` at `time`.
+fn joints_outside(model: &check::Model, enclosure: &Enclosure<'_>, time: Option<f32>) -> Vec<String> {
+    model
+        .joint_positions(0, time)
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !enclosure.contains(**p))
+        .filter_map(|(j, _)| model.joint_name(0, j))
+        .collect()
+}
+
 /// Reads the written file with the reference skinner and compares every skinned mesh, at
-/// each of `frames`, with the pipeline's deformation of the `written` meshes.
+/// each of the plan's frames, with the `expected` deformation of the `written` meshes.
 ///
 /// # Errors
 /// [`Error::Gltf`] when the file cannot be read back, [`Error::Check`] when it holds other
 /// meshes than were written.
-pub fn compare(
-    path: &Path,
-    bvh: &Bvh,
-    fit: &Fit,
-    floor_y: f32,
-    written: Written<'_>,
-    times_secs: &[f32],
-    which: CheckFrames,
-) -> Result<CheckReport> {
+pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan: &Plan<'_>) -> Result<CheckReport> {
     let Written { meshes, body_surface } = written;
     let model = check::read(path)?;
     let file = model.report();
@@ -177,37 +250,45 @@ pub fn compare(
             problem: Mismatch::new(format!("the skinned meshes {written:?}"), format!("{names:?}")),
         });
     }
-    let frames = which.frames(bvh.motion.frame_count());
-    let expected = Expected::new(bvh, fit, floor_y);
     let mut worst = vec![0.0f32; meshes.len()];
     let mut meters = model.strain_meters();
-    let shares = |body: &[Vec3], garments: &[&[Vec3]]| -> Vec<f32> {
-        let enclosure = Enclosure::new(body, body_surface);
-        garments.iter().map(|g| enclosure.share_inside(g)).collect()
-    };
     let stored: Vec<&[Vec3]> = model.primitives.iter().map(|p| p.positions.as_slice()).collect();
-    let mut inside: Vec<InsideReport> = match stored.split_first() {
-        Some((body, garments)) if !garments.is_empty() => shares(body, garments)
-            .into_iter()
-            .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
-            .collect(),
-        _ => Vec::new(),
-    };
+    let rest_enclosure = Enclosure::new(stored[0], body_surface);
+    let mut outside = OutsideReport { at_rest: joints_outside(&model, &rest_enclosure, None), frames: Vec::new() };
+    let mut inside: Vec<InsideReport> = stored[1..]
+        .iter()
+        .map(|g| rest_enclosure.share_inside(g))
+        .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
+        .collect();
+    let mut frames: Vec<usize> = plan.compared.iter().chain(&plan.measured).copied().collect();
+    frames.sort_unstable();
+    frames.dedup();
     for &f in &frames {
-        let skinning = expected.skinning(f);
-        let time = times_secs.get(f).copied().unwrap_or(0.0);
+        let time = plan.times_secs.get(f).copied().unwrap_or(0.0);
         let theirs = model.skin(Some(time));
-        for (meter, got) in meters.iter_mut().zip(&theirs) {
-            meter.add(got, time);
-        }
-        if !inside.is_empty() {
-            let posed: Vec<&[Vec3]> = theirs[1..].iter().map(Vec::as_slice).collect();
-            for (report, share) in inside.iter_mut().zip(shares(&theirs[0], &posed)) {
+        if plan.measured.contains(&f) {
+            for (meter, got) in meters.iter_mut().zip(&theirs) {
+                meter.add(got, time);
+            }
+            let enclosure = Enclosure::new(&theirs[0], body_surface);
+            for (report, garment) in inside.iter_mut().zip(&theirs[1..]) {
+                let share = enclosure.share_inside(garment);
                 if share > report.worst {
                     (report.worst, report.worst_time_secs) = (share, time);
                 }
             }
+            let joints: Vec<String> = joints_outside(&model, &enclosure, Some(time))
+                .into_iter()
+                .filter(|j| !outside.at_rest.contains(j))
+                .collect();
+            if !joints.is_empty() {
+                outside.frames.push(OutsideFrame { frame: f, time_secs: time, joints });
+            }
         }
+        if !plan.compared.contains(&f) {
+            continue;
+        }
+        let skinning = expected.skinning(f);
         for ((mesh, got), worst) in meshes.iter().zip(&theirs).zip(&mut worst) {
             let frame_worst = mesh
                 .positions
@@ -221,13 +302,15 @@ pub fn compare(
     }
     let max = worst.iter().copied().fold(0.0, f32::max);
     Ok(CheckReport {
-        passed: file.passes() && max <= TOLERANCE_M,
+        passed: file.passes() && max <= plan.tolerance_m,
         file,
-        frames: frames.len(),
+        frames: plan.compared.len(),
         mesh_difference_mm: written.iter().zip(&worst).map(|(n, w)| ((*n).to_owned(), w * 1e3)).collect(),
         max_difference_mm: max * 1e3,
         strain: model.reports(&meters),
         inside: written.iter().skip(1).map(|n| (*n).to_owned()).zip(inside).collect(),
-        tolerance_mm: TOLERANCE_M * 1e3,
+        outside,
+        animation_bytes: model.animation_bytes,
+        tolerance_mm: plan.tolerance_m * 1e3,
     })
 }

@@ -43,6 +43,8 @@ pub mod export;
 pub mod fit;
 /// `inspect`: BVH summaries and posed frames.
 pub mod inspect;
+/// Motion edits: resampling, planted feet, key reduction, and their report.
+pub mod motion;
 /// `measure`: a scan found, oriented and measured.
 pub mod scan;
 /// Skin weights: influences per vertex, the methods that compute them, their transfer.

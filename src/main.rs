@@ -40,8 +40,15 @@ struct Cli {
     /// mesh of its own on the same skin; repeat for several.
     #[arg(long, value_name = "GARMENT")]
     garment: Vec<PathBuf>,
-    /// Write the measurements, mapping, coincidence table, weights, garments and check as
-    /// JSON.
+    /// Resample the motion to N keys a second (rotations by slerp, translations linearly).
+    #[arg(long, value_name = "N")]
+    fps: Option<f64>,
+    /// Drop keys while every vertex stays within E millimetres of the full-rate deformation
+    /// at every frame time (checked after writing).
+    #[arg(long, value_name = "E", value_parser = positive_mm)]
+    max_error_mm: Option<f32>,
+    /// Write the measurements, mapping, coincidence table, weights, garments, motion and
+    /// check as JSON.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
     /// Print nothing but errors and warnings.
@@ -132,6 +139,14 @@ enum ReadingArg {
     Displacement,
     /// Values replace the OFFSET.
     Absolute,
+}
+
+/// A length in millimetres above 0.
+fn positive_mm(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(mm) if mm.is_finite() && mm > 0.0 => Ok(mm),
+        _ => Err(format!("expected a length in millimetres above 0, found {text:?}")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -235,10 +250,12 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         },
         report: cli.report.clone(),
         garments: cli.garment.clone(),
+        fps: cli.fps,
+        max_error_mm: cli.max_error_mm,
     };
     // A bar over the stages, naming the current one, on a terminal only.
     let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
-        let bar = indicatif::ProgressBar::new(bvh2gltf::convert::STAGES);
+        let bar = indicatif::ProgressBar::new(bvh2gltf::convert::stage_count(&options));
         if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
             bar.set_style(style);
         }

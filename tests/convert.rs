@@ -391,7 +391,7 @@ fn all_frames_check_and_every_stage_is_reported() {
     };
     let mut stages = Vec::new();
     let done = bvh2gltf::convert::convert_with_progress(&options, &mut |s| stages.push(s.to_owned())).unwrap();
-    assert_eq!(stages.len() as u64, bvh2gltf::convert::STAGES, "{stages:?}");
+    assert_eq!(stages.len() as u64, bvh2gltf::convert::stage_count(&options), "{stages:?}");
     assert_eq!(done.timings_ms.len(), stages.len());
     assert_eq!(done.report.check.frames, 240);
     assert!(done.report.check.passed, "{:?}", done.report.check);

@@ -89,6 +89,19 @@ pub struct Model {
     channels: Vec<Channel>,
     /// Animation length, seconds.
     pub duration_secs: f32,
+    /// Bytes of the first animation's key times and values (each accessor once).
+    pub animation_bytes: usize,
+}
+
+/// One animation channel's keys.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ChannelKeys {
+    /// The target node's name.
+    pub node: String,
+    /// `rotation`, `translation` or `scale`.
+    pub path: &'static str,
+    /// Its keys.
+    pub keys: usize,
 }
 
 /// What one primitive's own data says.
@@ -228,7 +241,8 @@ pub fn read(path: &Path) -> Result<Model> {
     let nodes = read_nodes(&doc);
     let node_names = doc.nodes().map(|n| n.name().map(str::to_owned)).collect();
     let (channels, duration_secs) = read_animation(&doc, get, path)?;
-    Ok(Model { path: path.into(), primitives, skins, nodes, node_names, channels, duration_secs })
+    let animation_bytes = animation_bytes(&doc);
+    Ok(Model { path: path.into(), primitives, skins, nodes, node_names, channels, duration_secs, animation_bytes })
 }
 
 /// A triangles primitive's triangles (its indices, or its vertices in order); none for other
@@ -284,6 +298,21 @@ fn read_nodes(doc: &gltf::Document) -> Vec<NodeTrs> {
         }
     }
     nodes
+}
+
+/// The bytes the first animation's samplers read, each accessor counted once.
+fn animation_bytes(doc: &gltf::Document) -> usize {
+    let Some(animation) = doc.animations().next() else { return 0 };
+    let mut seen = std::collections::BTreeSet::new();
+    let mut bytes = 0;
+    for sampler in animation.samplers() {
+        for accessor in [sampler.input(), sampler.output()] {
+            if seen.insert(accessor.index()) {
+                bytes += accessor.count() * accessor.size();
+            }
+        }
+    }
+    bytes
 }
 
 /// The first animation's channels and its length in seconds.
@@ -471,6 +500,22 @@ impl Model {
             .iter()
             .enumerate()
             .map(|(k, m)| (self.primitives[k].name.clone(), m.report(|v| self.region(k, v))))
+            .collect()
+    }
+
+    /// Per animation channel, its target and its key count.
+    pub fn channel_keys(&self) -> Vec<ChannelKeys> {
+        self.channels
+            .iter()
+            .map(|c| ChannelKeys {
+                node: self.node_names.get(c.node).cloned().flatten().unwrap_or_else(|| format!("node {}", c.node)),
+                path: match c.values {
+                    Values::Translation(_) => "translation",
+                    Values::Rotation(_) => "rotation",
+                    Values::Scale(_) => "scale",
+                },
+                keys: c.times.len(),
+            })
             .collect()
     }
 

@@ -2,6 +2,8 @@
 //! (attributes, indices, material) on a node of its own at the scene root, the joint nodes in
 //! the bind pose, one skin that every mesh shares, and the animation.
 
+use std::collections::HashMap;
+
 use glam::Vec3;
 use gltf_json as json;
 use json::accessor::{ComponentType as C, Type as T};
@@ -43,7 +45,7 @@ fn estimate_bytes(asset: &Asset) -> usize {
         .clip
         .tracks
         .iter()
-        .map(|t| t.rotations.len() * 16 + t.translations.as_ref().map_or(0, |v| v.len() * 12))
+        .map(|t| t.rotations.len() * 20 + t.translations.as_ref().map_or(0, |v| v.len() * 16))
         .sum();
     let meshes: usize = asset
         .meshes
@@ -250,23 +252,34 @@ fn push_skeleton(
     (joint_nodes, roots)
 }
 
-/// The animation: one LINEAR sampler per channel, all on one time accessor.
+/// The animation: one LINEAR sampler per channel. Channels with a key on every frame share
+/// one time accessor; a reduced channel has its own, shared with any other channel that kept
+/// the same frames.
 fn push_animation(root: &mut json::Root, bin: &mut BinBuilder, asset: &Asset, joint_nodes: &[Index<json::Node>]) {
     let times = &asset.clip.times_secs;
-    let t_view = bin.floats(root, times.iter().copied(), None);
-    let t_min = times.first().copied().unwrap_or(0.0);
-    let t_max = times.last().copied().unwrap_or(0.0);
-    let input = root.push(accessor(
-        t_view,
-        times.len(),
-        C::F32,
-        T::Scalar,
-        Some((serde_json::json!([t_min]), serde_json::json!([t_max]))),
-    ));
+    let mut inputs: HashMap<Option<Vec<u32>>, Index<json::Accessor>> = HashMap::new();
     let mut samplers = Vec::new();
     let mut channels = Vec::new();
     for (k, track) in asset.clip.tracks.iter().enumerate() {
-        let mut add = |root: &mut json::Root, bin: &mut BinBuilder, values: Vec<f32>, type_, count, path| {
+        let mut add = |root: &mut json::Root,
+                       bin: &mut BinBuilder,
+                       frames: &Option<Vec<u32>>,
+                       values: Vec<f32>,
+                       type_,
+                       count,
+                       path| {
+            let input = *inputs.entry(frames.clone()).or_insert_with(|| {
+                let key: Vec<f32> = match frames {
+                    None => times.clone(),
+                    Some(f) => f.iter().map(|&i| times[i as usize]).collect(),
+                };
+                let bounds = (
+                    serde_json::json!([key.first().copied().unwrap_or(0.0)]),
+                    serde_json::json!([key.last().copied().unwrap_or(0.0)]),
+                );
+                let view = bin.floats(root, key.iter().copied(), None);
+                root.push(accessor(view, key.len(), C::F32, T::Scalar, Some(bounds)))
+            });
             let view = bin.floats(root, values.into_iter(), None);
             let output = root.push(accessor(view, count, C::F32, type_, None));
             samplers.push(json::animation::Sampler {
@@ -289,10 +302,11 @@ fn push_animation(root: &mut json::Root, bin: &mut BinBuilder, asset: &Asset, jo
             });
         };
         let r: Vec<f32> = track.rotations.iter().flat_map(|q| q.to_array()).collect();
-        add(root, bin, r, T::Vec4, track.rotations.len(), json::animation::Property::Rotation);
+        let (count, frames) = (track.rotations.len(), &track.rotation_frames);
+        add(root, bin, frames, r, T::Vec4, count, json::animation::Property::Rotation);
         if let Some(t) = &track.translations {
             let values: Vec<f32> = t.iter().flat_map(|v| v.to_array()).collect();
-            add(root, bin, values, T::Vec3, t.len(), json::animation::Property::Translation);
+            add(root, bin, &track.translation_frames, values, T::Vec3, t.len(), json::animation::Property::Translation);
         }
     }
     if !times.is_empty() {

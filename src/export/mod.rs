@@ -47,7 +47,7 @@ pub struct Texture {
 }
 
 /// A skinned mesh, scene space (metres, +Y up, facing +Z).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SkinnedMesh {
     /// The mesh's and its node's name.
     pub name: String,

@@ -1,0 +1,235 @@
+//! `--max-error-mm E`: keyframe reduction bounded by the skin. Frames are dropped while every
+//! vertex of every skinned mesh stays within E of the full-rate deformation at every frame
+//! time, with the glTF LINEAR rules the engines apply (translations lerped, rotations
+//! slerped between the kept keys); a channel that never changes keeps one key.
+//!
+//! The bound is proved, not sampled. A skinned vertex is a convex combination of its joints'
+//! rigid transforms of it, so its error is at most the largest error of those transforms at
+//! that vertex. The error of a rigid transform, `|(M' - M) v|`, is a convex function of `v`,
+//! so over a box it is largest at a corner. A joint's vertices stand for themselves, or, on a
+//! dense scan, are put in cubes of [`CELL_M`] in the joint's own bind frame whose corners stand
+//! for them: a bounded number of points per body whatever the scan's resolution. At each
+//! frame the reduction poses those points with the full-rate and the reduced skeleton, and
+//! takes the largest distance.
+//!
+//! The sweep is greedy: from a kept frame, the next is kept as far on as every frame between
+//! stays within the bound when interpolated, at most [`MAX_STRETCH`] frames on. Every channel
+//! keeps the same frames, so the file holds one set of key times.
+
+use std::collections::HashSet;
+
+use glam::{IVec3, Mat4, Vec3};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::bake::Clip;
+use crate::export::{JointNode, SkinnedMesh};
+
+/// The cube size that stands for a dense scan's vertices, metres. The bound it gives is at
+/// most the rotation error times the cube's diagonal above the vertices' own: 0.03 mm for a
+/// tenth of a degree.
+pub const CELL_M: f32 = 0.01;
+
+/// The longest stretch between two kept frames: long enough that a still moment costs next to
+/// nothing, short enough that the sweep stays linear in the frames.
+pub const MAX_STRETCH: usize = 64;
+
+/// What the reduction kept and what it proved.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReductionReport {
+    /// The bound asked for, millimetres.
+    pub max_error_mm: f32,
+    /// The proved bound of the kept keys over every vertex and frame time, millimetres.
+    pub bound_mm: f32,
+    /// The largest distance the check measured between the file and the full-rate
+    /// deformation over every vertex and frame time, millimetres.
+    pub checked_mm: Option<f32>,
+    /// Frames of the full-rate clip.
+    pub frames: usize,
+    /// Frames kept.
+    pub frames_kept: usize,
+    /// Keys before (every frame on every channel).
+    pub keys_before: usize,
+    /// Keys written.
+    pub keys_after: usize,
+    /// Milliseconds the reduction took.
+    pub time_ms: f64,
+}
+
+/// Per joint, the points (in its bind frame) that stand for every vertex it moves: its
+/// vertices themselves, or the corners of the cubes they occupy where those are fewer.
+fn stand_ins(joints: &[JointNode], meshes: &[SkinnedMesh]) -> Vec<Vec<Vec3>> {
+    let mut vertices: Vec<Vec<Vec3>> = vec![Vec::new(); joints.len()];
+    for mesh in meshes {
+        for (p, inf) in mesh.positions.iter().zip(&mesh.influences) {
+            for (j, w) in inf.joints().into_iter().zip(inf.weights()) {
+                if w != 0.0 {
+                    vertices[usize::from(j)].push(joints[usize::from(j)].joint_from_model.transform_point3(*p));
+                }
+            }
+        }
+    }
+    vertices
+        .into_iter()
+        .map(|vertices| {
+            let cells: HashSet<IVec3> = vertices.iter().map(|p| (*p / CELL_M).floor().as_ivec3()).collect();
+            let corners: HashSet<IVec3> = cells
+                .iter()
+                .flat_map(|c| (0..8).map(move |k| *c + IVec3::new(k & 1, (k >> 1) & 1, (k >> 2) & 1)))
+                .collect();
+            if corners.len() >= vertices.len() {
+                return vertices;
+            }
+            let mut points: Vec<Vec3> = corners.into_iter().map(|c| c.as_vec3() * CELL_M).collect();
+            points.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+            points
+        })
+        .collect()
+}
+
+/// `model_from_joint` per joint, from each joint's local rotation and translation.
+fn world(joints: &[JointNode], local: impl Fn(usize) -> Mat4) -> Vec<Mat4> {
+    let mut out: Vec<Mat4> = Vec::with_capacity(joints.len());
+    for (j, joint) in joints.iter().enumerate() {
+        let m = local(j);
+        out.push(joint.parent.map_or(m, |p| out[p] * m));
+    }
+    out
+}
+
+/// The pose at `f` of `clip` interpolated between its frames `a` and `b` (`a <= f <= b`).
+fn between(joints: &[JointNode], clip: &Clip, a: usize, b: usize, f: usize) -> Vec<Mat4> {
+    let u = if b > a { (f - a) as f32 / (b - a) as f32 } else { 0.0 };
+    world(joints, |j| {
+        let track = &clip.tracks[j];
+        let rotation = track.rotations[a].slerp(track.rotations[b], u);
+        let translation = track.translations.as_ref().map_or(joints[j].translation, |t| t[a].lerp(t[b], u));
+        Mat4::from_rotation_translation(rotation, translation)
+    })
+}
+
+/// The largest distance between two poses of the stand-in points.
+fn distance(points: &[Vec<Vec3>], a: &[Mat4], b: &[Mat4]) -> f32 {
+    points
+        .par_iter()
+        .zip(a)
+        .zip(b)
+        .map(|((p, a), b)| {
+            p.iter().map(|p| a.transform_point3(*p).distance(b.transform_point3(*p))).fold(0.0, f32::max)
+        })
+        .reduce(|| 0.0, f32::max)
+}
+
+/// Keys in a clip.
+fn keys(clip: &Clip) -> usize {
+    clip.tracks.iter().map(|t| t.rotations.len() + t.translations.as_ref().map_or(0, Vec::len)).sum()
+}
+
+/// The kept frames of a channel: `frames`, or the first alone when the values never change.
+fn channel_frames<T: Copy + PartialEq>(values: &[T], frames: &[u32]) -> Vec<u32> {
+    if values.iter().all(|v| *v == values[0]) {
+        vec![0]
+    } else {
+        frames.to_vec()
+    }
+}
+
+/// The clip with frames dropped while every vertex of `meshes` stays within `max_error_m` of
+/// `full`'s deformation at every frame time.
+pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_error_m: f32) -> (Clip, ReductionReport) {
+    let start = std::time::Instant::now();
+    let points = stand_ins(joints, meshes);
+    let n = full.times_secs.len();
+    let poses: Vec<Vec<Mat4>> = (0..n).map(|f| between(joints, full, f, f, f)).collect();
+    let fits = |a: usize, b: usize| {
+        (a + 1..b).map(|f| distance(&points, &between(joints, full, a, b, f), &poses[f])).fold(0.0, f32::max)
+    };
+    let mut frames = vec![0u32];
+    let mut bound = 0.0f32;
+    let mut a = 0usize;
+    while a + 1 < n {
+        let (mut b, mut worst) = (a + 1, 0.0);
+        while b + 1 < n && b + 1 - a <= MAX_STRETCH {
+            let e = fits(a, b + 1);
+            if e > max_error_m {
+                break;
+            }
+            (b, worst) = (b + 1, e);
+        }
+        bound = bound.max(worst);
+        frames.push(b as u32);
+        a = b;
+    }
+    if n == 1 {
+        frames.clear();
+        frames.push(0);
+    }
+    let mut clip = full.clone();
+    for track in &mut clip.tracks {
+        let kept = channel_frames(&track.rotations, &frames);
+        track.rotations = kept.iter().map(|&f| track.rotations[f as usize]).collect();
+        track.rotation_frames = Some(kept);
+        if let Some(t) = &mut track.translations {
+            let kept = channel_frames(t, &frames);
+            *t = kept.iter().map(|&f| t[f as usize]).collect();
+            track.translation_frames = Some(kept);
+        }
+    }
+    let report = ReductionReport {
+        max_error_mm: max_error_m * 1e3,
+        bound_mm: bound * 1e3,
+        checked_mm: None,
+        frames: n,
+        frames_kept: frames.len(),
+        keys_before: keys(full),
+        keys_after: keys(&clip),
+        time_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    (clip, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::Track;
+    use crate::skin::Influences;
+    use glam::Quat;
+
+    /// One joint turning about y: at a steady rate the middle frames go, where it turns back
+    /// the turning frame stays, and the proved bound holds at the stand-in points.
+    #[test]
+    fn a_steady_turn_keeps_its_ends_and_a_turn_back_keeps_its_corner() {
+        let joint = JointNode {
+            name: "j".into(),
+            parent: None,
+            translation: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            joint_from_model: Mat4::IDENTITY,
+        };
+        let mesh = SkinnedMesh {
+            positions: vec![Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.5, 0.0)],
+            influences: vec![Influences::single(0); 2],
+            ..SkinnedMesh::default()
+        };
+        let angles = [0.0f32, 0.1, 0.2, 0.3, 0.4, 0.3, 0.2];
+        let clip = Clip {
+            times_secs: (0..angles.len()).map(|f| f as f32 * 0.1).collect(),
+            tracks: vec![Track {
+                rotations: angles.iter().map(|a| Quat::from_rotation_y(*a)).collect(),
+                translations: None,
+                rotation_frames: None,
+                translation_frames: None,
+            }],
+        };
+        let (reduced, report) = reduce(&clip, &[joint], &[mesh], 1e-3);
+        assert_eq!(reduced.tracks[0].rotation_frames.as_deref(), Some(&[0, 4, 6][..]));
+        assert_eq!(report.frames_kept, 3);
+        assert!(report.bound_mm <= 1.0, "{report:?}");
+    }
+
+    #[test]
+    fn a_still_channel_keeps_one_key() {
+        assert_eq!(channel_frames(&[1.0, 1.0, 1.0], &[0, 2]), vec![0]);
+        assert_eq!(channel_frames(&[1.0, 2.0, 1.0], &[0, 2]), vec![0, 2]);
+    }
+}
