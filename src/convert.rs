@@ -53,6 +53,18 @@ pub struct Options {
     /// Drop keys while every vertex stays within this many millimetres of the full-rate
     /// deformation.
     pub max_error_mm: Option<f32>,
+    /// Whether planted feet are held in place.
+    pub feet: Feet,
+}
+
+/// What happens to the feet where they touch the floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Feet {
+    /// As the motion has them.
+    #[default]
+    Free,
+    /// Held in place while planted, on y = 0 (`--feet lock`).
+    Lock,
 }
 
 /// The report of a conversion (`--report`).
@@ -124,7 +136,9 @@ const DRESS_POSES: usize = 17;
 /// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
 /// feet and the key reduction run only when asked for).
 pub fn stage_count(options: &Options) -> u64 {
-    11 + u64::from(options.fps.is_some()) + u64::from(options.max_error_mm.is_some())
+    11 + u64::from(options.fps.is_some())
+        + u64::from(options.max_error_mm.is_some())
+        + u64::from(options.feet == Feet::Lock)
 }
 
 /// What the key reduction keeps in hand below the error asked for, for the rounding of the
@@ -194,7 +208,20 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
         None => None,
     };
     let moving = moving.as_ref().unwrap_or(&bvh);
-    let expected = Expected::anchored(moving, &bvh, &fit, body.skeleton.lowest_y());
+    let floor_y = body.skeleton.lowest_y();
+    let soles = motion::feet::soles(&bvh, &fit, &scene, &weights.influences);
+    let as_read = Expected::anchored(moving, &bvh, &fit, floor_y);
+    let locked = match options.feet {
+        Feet::Lock => Some(
+            stages
+                .run("lock feet", || motion::feet::lock(&as_read, moving, &fit, &soles))
+                .map_err(|problem| Error::Fit { path: options.bvh.clone(), problem })?,
+        ),
+        Feet::Free => None,
+    };
+    let moving = locked.as_ref().unwrap_or(moving);
+    let expected = as_read.with_motion(moving);
+    let feet_report = motion::feet::report(&as_read, locked.as_ref().map(|_| &expected), moving, &fit, &soles);
     let full = stages.run("bake", || crate::bake::bake(moving, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
@@ -224,7 +251,7 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     };
     let mut motion_report =
         MotionReport::new(&bvh, options.fps, &full, &clip, &joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>());
-    motion_report.reduction = reduction;
+    (motion_report.reduction, motion_report.feet) = (reduction, feet_report);
     drop(full);
     let asset = Asset {
         meshes,
@@ -257,7 +284,7 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     if let Some(r) = &mut motion_report.reduction {
         r.checked_mm = Some(check.max_difference_mm);
     }
-    warnings.extend(check.outside.warnings().into_iter().map(|w| format!("{}: {w}", options.out.display())));
+    warnings.extend(check.outside.warning().map(|w| format!("{}: {w}", options.out.display())));
     for g in &mut garment_reports {
         g.inside = check.inside.iter().find(|(name, _)| *name == g.name).map(|(_, r)| *r);
     }

@@ -141,6 +141,20 @@ impl<'a> Expected<'a> {
         out.iter().map(|t| Mat4::from_rotation_translation(t.rotation, t.translation)).collect()
     }
 
+    /// The poses of `bvh`, an edit of this motion, on the same anchor.
+    pub fn with_motion<'b>(&self, bvh: &'b Bvh) -> Expected<'b>
+    where
+        'a: 'b,
+    {
+        Expected {
+            bvh,
+            fit: self.fit,
+            first_root: self.first_root,
+            anchor: self.anchor,
+            bind_inverse: self.bind_inverse.clone(),
+        }
+    }
+
     /// The motion's frames.
     pub fn frame_count(&self) -> usize {
         self.bvh.motion.frame_count()
@@ -203,21 +217,20 @@ pub struct OutsideFrame {
 }
 
 impl OutsideReport {
-    /// One line per joint the motion pushes through the skin, at the first frame it does.
-    pub fn warnings(&self) -> Vec<String> {
+    /// One line naming each joint the motion pushes through the skin, with the first frame it
+    /// does; `None` when there is none.
+    pub fn warning(&self) -> Option<String> {
         let mut seen = std::collections::BTreeSet::new();
-        let mut out = Vec::new();
+        let mut joints = Vec::new();
         for f in &self.frames {
             for j in &f.joints {
                 if seen.insert(j.clone()) {
-                    out.push(format!(
-                        "joint {j} lies outside the skin at frame {} ({:.3} s), though inside it at rest",
-                        f.frame, f.time_secs
-                    ));
+                    joints.push(format!("{j} at frame {} ({:.3} s)", f.frame, f.time_secs));
                 }
             }
         }
-        out
+        (!joints.is_empty())
+            .then(|| format!("joints inside the skin at rest lie outside it in motion: {}", joints.join(", ")))
     }
 }
 

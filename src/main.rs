@@ -40,6 +40,10 @@ struct Cli {
     /// mesh of its own on the same skin; repeat for several.
     #[arg(long, value_name = "GARMENT")]
     garment: Vec<PathBuf>,
+    /// Where the feet touch the floor: as the motion has them, or held in place while
+    /// planted (with the soles on y = 0).
+    #[arg(long, value_enum, default_value_t = FeetArg::Free)]
+    feet: FeetArg,
     /// Resample the motion to N keys a second (rotations by slerp, translations linearly).
     #[arg(long, value_name = "N")]
     fps: Option<f64>,
@@ -82,6 +86,14 @@ enum FramesArg {
     Spread,
     /// Every frame.
     All,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FeetArg {
+    /// As the motion has them.
+    Free,
+    /// Planted feet held in place by IK on the legs.
+    Lock,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -252,6 +264,10 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         garments: cli.garment.clone(),
         fps: cli.fps,
         max_error_mm: cli.max_error_mm,
+        feet: match cli.feet {
+            FeetArg::Free => bvh2gltf::convert::Feet::Free,
+            FeetArg::Lock => bvh2gltf::convert::Feet::Lock,
+        },
     };
     // A bar over the stages, naming the current one, on a terminal only.
     let spinner = (!cli.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {

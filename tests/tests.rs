@@ -9,6 +9,7 @@
 //! - `hostile`: references a scan makes that reach outside its folder or at no image.
 //! - `regression`: the sample conversion gives the values recorded in `tests/data`.
 //! - `strain`: smooth weights stretch the skin less than the paper's.
+//! - `motion`: `--fps`, `--max-error-mm`, `--feet lock`, and the skeleton against the skin.
 
 // Tests may unwrap: a failure is the test failing, with the value shown.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -24,6 +25,7 @@ mod formats;
 mod hostile;
 mod measure_accuracy;
 mod measure_generated;
+mod motion;
 mod regression;
 mod strain;
 mod threejs;

@@ -3,6 +3,7 @@
 //! own units and axes, so every later stage reads the edited motion as it would a file.
 
 pub mod euler;
+pub mod feet;
 pub mod reduce;
 pub mod resample;
 
@@ -27,6 +28,8 @@ pub struct MotionReport {
     pub fps: Option<f64>,
     /// The keyframe reduction (`--max-error-mm`), with the check's own measure of its error.
     pub reduction: Option<ReductionReport>,
+    /// The feet: contacts, sliding, the floor, and what `--feet lock` changed.
+    pub feet: Option<feet::FeetReport>,
     /// Keys written per channel.
     pub keys: Vec<ChannelKeys>,
     /// Bytes of animation data written.
@@ -52,6 +55,7 @@ impl MotionReport {
             frames: clip.times_secs.len(),
             fps,
             reduction: None,
+            feet: None,
             keys,
             animation_bytes: animation_bytes(clip),
             full_rate_animation_bytes: animation_bytes(full),

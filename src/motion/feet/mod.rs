@@ -1,0 +1,454 @@
+//! `--feet lock`: planted feet held in place (the paper's sliding feet, left as future work).
+//!
+//! Contacts are found from the motion as the body would play it ([`contact`]): the foot is
+//! planted while its ankle or the ball of the foot is slow and low. While it is planted, the
+//! foot keeps its own rotation and is only moved: by the offset that holds the part of the
+//! sole on the floor still (so it rolls from heel to toe about the points that touch instead
+//! of sliding) and sets the lowest point of the sole on y = 0. The offset eases in and out
+//! over [`BLEND_SECS`] either side of a contact (smoothstep), so nothing pops.
+//!
+//! The leg then reaches the moved ankle by an analytic two-bone IK on hip-knee-ankle, the
+//! knee staying in the plane of its original bend. Where the ankle is out of the leg's reach
+//! the root is lowered just enough (the largest need over a window, then smoothed) before the
+//! IK. Nothing else changes: the spine, arms and head keep their rotations, so the upper
+//! body's bones keep their directions. The edit is written back into the BVH's own channels
+//! (file axes and units), so every later stage reads it as a captured motion.
+
+use glam::{Quat, Vec2, Vec3, Vec4};
+use serde::Serialize;
+
+use crate::bvh::pose::{self, Transform};
+use crate::bvh::{Bvh, Channel, JointId};
+use crate::error::Mismatch;
+use crate::expect::Expected;
+use crate::fit::{map, Fit, Role};
+use crate::skin::Influences;
+
+use super::euler;
+
+pub mod contact;
+
+pub use contact::{Sliding, Sole};
+
+/// How long a foot takes to ease onto and off its planted place, seconds.
+pub const BLEND_SECS: f64 = 0.12;
+
+/// How far above the body's lowest point a vertex may lie to count as sole, metres.
+pub const SOLE_HEIGHT_M: f32 = 0.03;
+
+/// The joints of one leg.
+#[derive(Debug, Clone, Copy)]
+struct Leg {
+    up: JointId,
+    lower: JointId,
+    foot: JointId,
+    toes: Option<JointId>,
+}
+
+/// One foot's contacts and sliding.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootReport {
+    /// The foot's BVH joint.
+    pub joint: String,
+    /// Contacts found.
+    pub contacts: usize,
+    /// Frames in contact.
+    pub contact_frames: usize,
+    /// The sole while planted, as the BVH plays.
+    pub before: Sliding,
+    /// The sole while planted, locked (absent when the feet were not locked).
+    pub after: Option<Sliding>,
+}
+
+/// The feet: contacts, sliding before and after, the floor found, what the lock changed.
+#[derive(Debug, Clone, Serialize)]
+pub struct FeetReport {
+    /// True when the feet were locked.
+    pub locked: bool,
+    /// Left foot, right foot.
+    pub feet: Vec<FootReport>,
+    /// The motion's floor: the lowest sole point's height in contact, the mean over every
+    /// contact frame of both feet (negative: the body sinks into the ground), metres.
+    pub floor_offset_m: f32,
+    /// The largest drop of the root the lock needed for a leg to reach, metres.
+    pub root_lowered_m: f32,
+    /// The 95th percentile, over frames and the bones above the hips, of the angle by which
+    /// the lock turned a bone, degrees.
+    pub upper_body_turn_p95_deg: f32,
+}
+
+/// The legs of a mapping, left then right.
+fn legs(bvh: &Bvh, fit: &Fit) -> Result<[Leg; 2], Mismatch> {
+    let get = |role: Role| fit.mapping.get(role).ok_or_else(|| Mismatch::new(format!("a joint for {role:?}"), "none"));
+    let leg = |up, lower, foot, toes| -> Result<Leg, Mismatch> {
+        let leg = Leg { up: get(up)?, lower: get(lower)?, foot: get(foot)?, toes: fit.mapping.get(toes) };
+        for j in [leg.up, leg.lower, leg.foot] {
+            let joint = bvh.joint(j);
+            if euler::order(&joint.channels).is_none() {
+                let found: Vec<String> = joint.channels.iter().map(Channel::to_string).collect();
+                return Err(Mismatch::new(
+                    format!("three rotation channels on every leg joint for --feet lock (line {})", joint.line),
+                    format!("{} with {}", joint.name, found.join(" ")),
+                ));
+            }
+        }
+        Ok(leg)
+    };
+    Ok([
+        leg(Role::LeftUpperLeg, Role::LeftLowerLeg, Role::LeftFoot, Role::LeftToes)?,
+        leg(Role::RightUpperLeg, Role::RightLowerLeg, Role::RightFoot, Role::RightToes)?,
+    ])
+}
+
+/// Each foot's sole: the body's vertices within [`SOLE_HEIGHT_M`] of its lowest point that
+/// the foot and the joints below it carry whole; at most 2000 a foot, evenly taken.
+pub fn soles(bvh: &Bvh, fit: &Fit, positions: &[Vec3], influences: &[Influences]) -> [Sole; 2] {
+    let lowest = positions.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let feet = [Role::LeftFoot, Role::RightFoot].map(|r| fit.mapping.get(r));
+    let mut soles = [Sole::default(), Sole::default()];
+    for (p, inf) in positions.iter().zip(influences) {
+        if p.y > lowest + SOLE_HEIGHT_M {
+            continue;
+        }
+        for (sole, foot) in soles.iter_mut().zip(feet) {
+            let Some(foot) = foot else { continue };
+            // Only vertices the foot carries whole: a vertex partly on the shin, or on a
+            // helper piece weighted elsewhere, does not move with the sole.
+            let on_foot: f32 = inf
+                .joints()
+                .into_iter()
+                .zip(inf.weights())
+                .filter(|(j, _)| map::is_ancestor(bvh, foot, JointId(*j)))
+                .map(|(_, w)| w)
+                .sum();
+            if on_foot >= 0.99 {
+                sole.points.push(*p);
+                sole.influences.push(*inf);
+            }
+        }
+    }
+    for sole in &mut soles {
+        let step = sole.points.len().div_ceil(2000).max(1);
+        sole.points = sole.points.iter().step_by(step).copied().collect();
+        sole.influences = sole.influences.iter().step_by(step).copied().collect();
+    }
+    soles
+}
+
+/// What the lock needs of the motion as the body plays it, per frame.
+struct Played {
+    /// `model_from_joint` translation per joint, scene.
+    positions: Vec<Vec<Vec3>>,
+    /// Skinning matrices per joint.
+    skinning: Vec<Vec<glam::Mat4>>,
+}
+
+impl Played {
+    fn new(expected: &Expected<'_>) -> Played {
+        let n = expected.frame_count();
+        let positions = (0..n).map(|f| expected.pose(f).iter().map(|m| m.w_axis.truncate()).collect()).collect();
+        let skinning = (0..n).map(|f| expected.skinning(f)).collect();
+        Played { positions, skinning }
+    }
+
+    fn track(&self, j: JointId) -> Vec<Vec3> {
+        self.positions.iter().map(|p| p[j.index()]).collect()
+    }
+}
+
+/// A foot's contact frames and, per frame, how the lock moves it: `x, y, z` the offset of
+/// the ankle, `w` the turn about the vertical through the ankle, radians (all zero when
+/// free).
+///
+/// In contact the foot's heading is held as it was when the contact began (a planted foot
+/// does not spin), and the offset holds the touching part of the sole still: each frame it
+/// moves the foot back by the mean step across the floor of the sole points that touch
+/// (within [`contact::TOUCH_M`] of the lowest) in that frame and the one before, so the foot
+/// rolls from heel to toe about the points on the floor instead of sliding; and it sets the
+/// lowest sole point on y = 0.
+fn foot_offsets(leg: &Leg, sole: &Sole, played: &Played, dt: f64) -> (Vec<bool>, Vec<Vec4>) {
+    let n = played.positions.len();
+    let heel = contact::planted(&played.track(leg.foot), dt);
+    let ball = leg.toes.map_or_else(|| vec![false; n], |t| contact::planted(&played.track(t), dt));
+    let contact: Vec<bool> = heel.iter().zip(&ball).map(|(h, b)| *h || *b).collect();
+    let mut offset = vec![Vec4::ZERO; n];
+    if sole.points.is_empty() {
+        return (contact, offset);
+    }
+    let heading = |f: usize| {
+        let forward = played.skinning[f][leg.foot.index()].transform_vector3(Vec3::Z);
+        forward.x.atan2(forward.z)
+    };
+    let mut across = Vec2::ZERO;
+    let mut previous: Option<(Vec<Vec3>, f32)> = None;
+    let mut held = 0.0f32;
+    for f in 0..n {
+        if !contact[f] {
+            (previous, across) = (None, Vec2::ZERO);
+            continue;
+        }
+        if previous.is_none() {
+            held = heading(f);
+        }
+        let turn = wrap_angle(held - heading(f));
+        let ankle = played.positions[f][leg.foot.index()];
+        let spin = Quat::from_rotation_y(turn);
+        let posed: Vec<Vec3> = sole.posed(&played.skinning[f]).iter().map(|p| ankle + spin * (*p - ankle)).collect();
+        let lowest = posed.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+        if let Some((before, low_before)) = &previous {
+            let steps: Vec<Vec2> = posed
+                .iter()
+                .zip(before)
+                .filter(|(p, b)| p.y <= lowest + contact::TOUCH_M && b.y <= low_before + contact::TOUCH_M)
+                .map(|(p, b)| Vec2::new(p.x - b.x, p.z - b.z))
+                .collect();
+            if !steps.is_empty() {
+                across -= steps.iter().copied().sum::<Vec2>() / steps.len() as f32;
+            }
+        }
+        offset[f] = Vec4::new(across.x, -lowest, across.y, turn);
+        previous = Some((posed, lowest));
+    }
+    (contact.clone(), blend(&contact, &offset, (BLEND_SECS / dt).round().max(1.0) as usize))
+}
+
+/// An angle brought within half a turn of 0.
+fn wrap_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    a - tau * (a / tau).round()
+}
+
+/// The offsets eased in before each contact and out after it, over `frames` frames.
+fn blend(contact: &[bool], offset: &[Vec4], frames: usize) -> Vec<Vec4> {
+    let n = contact.len();
+    let mut out = offset.to_vec();
+    let smooth = |u: f32| u * u * (3.0 - 2.0 * u);
+    for range in contact::runs(contact) {
+        for d in 1..=frames {
+            let weight = smooth(1.0 - d as f32 / (frames + 1) as f32);
+            for (edge, f) in [(range.start, range.start.checked_sub(d)), (range.end - 1, Some(range.end - 1 + d))] {
+                if let Some(f) = f.filter(|f| *f < n && !contact[*f]) {
+                    if weight * offset[edge].length() > out[f].length() {
+                        out[f] = weight * offset[edge];
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The knee of a two-bone chain from `hip` reaching `target`, with bone lengths `upper` and
+/// `lower`, in the plane through the hip, the target and `pole` (the side the knee bends to).
+fn knee(hip: Vec3, target: Vec3, upper: f32, lower: f32, pole: Vec3) -> Vec3 {
+    let to = target - hip;
+    let reach = to.length().clamp((upper - lower).abs() + 1e-5, upper + lower - 1e-5);
+    let axis = to.normalize_or(Vec3::NEG_Y);
+    let side = (pole - axis * pole.dot(axis)).normalize_or(axis.any_orthonormal_vector());
+    let along = (upper * upper - lower * lower + reach * reach) / (2.0 * reach);
+    let across = (upper * upper - along * along).max(0.0).sqrt();
+    hip + axis * along + side * across
+}
+
+/// How far the root must drop for the ankle at `target` to be within `length` of the hip.
+fn drop_needed(hip: Vec3, target: Vec3, length: f32) -> f32 {
+    let v = target - hip;
+    let flat = v.x * v.x + v.z * v.z;
+    if flat >= length * length {
+        return -v.y;
+    }
+    (-v.y - (length * length - flat).sqrt()).max(0.0)
+}
+
+/// The largest need within `frames` either side, then its mean over the same window: a drop
+/// that covers every need nearby and eases in and out.
+fn smooth_drop(need: &[f32], frames: usize) -> Vec<f32> {
+    let n = need.len();
+    let window = |f: usize| f.saturating_sub(frames)..(f + frames + 1).min(n);
+    let peak: Vec<f32> = (0..n).map(|f| need[window(f)].iter().copied().fold(0.0, f32::max)).collect();
+    (0..n).map(|f| peak[window(f)].iter().sum::<f32>() / window(f).len() as f32).collect()
+}
+
+/// The motion with its feet locked, and the report of the feet before and after.
+///
+/// # Errors
+/// A [`Mismatch`] when a leg joint has not three rotation channels (it cannot hold the IK's
+/// rotations).
+pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) -> Result<Bvh, Mismatch> {
+    let legs = legs(bvh, fit)?;
+    let dt = bvh.motion.frame_time_secs;
+    let played = Played::new(expected);
+    let n = played.positions.len();
+    let offsets: Vec<Vec<Vec4>> =
+        legs.iter().zip(soles).map(|(leg, sole)| foot_offsets(leg, sole, &played, dt).1).collect();
+    let length = |leg: &Leg, f: usize| {
+        let p = &played.positions[f];
+        p[leg.up.index()].distance(p[leg.lower.index()]) + p[leg.lower.index()].distance(p[leg.foot.index()])
+    };
+    let need: Vec<f32> = (0..n)
+        .map(|f| {
+            legs.iter()
+                .zip(&offsets)
+                .map(|(leg, o)| {
+                    let p = &played.positions[f];
+                    drop_needed(p[leg.up.index()], p[leg.foot.index()] + o[f].truncate(), 0.999 * length(leg, f))
+                })
+                .fold(0.0, f32::max)
+        })
+        .collect();
+    let drop = smooth_drop(&need, (BLEND_SECS / dt).round().max(1.0) as usize);
+    let mut edited = bvh.clone();
+    let c = fit.scene_from_bvh.rotation;
+    let root = bvh.roots().next();
+    let mut world = Vec::new();
+    for f in 0..n {
+        let start = f * bvh.motion.channel_count;
+        let frame = &mut edited.motion.values[start..start + bvh.motion.channel_count];
+        pose::world_transforms(bvh, Some(frame), fit.reading, &mut world);
+        let down = Vec3::new(0.0, -drop[f], 0.0);
+        let mut turns: Vec<Option<Quat>> = vec![None; bvh.joints.len()];
+        let mut holds: Vec<Option<Quat>> = vec![None; bvh.joints.len()];
+        for (leg, o) in legs.iter().zip(&offsets) {
+            if o[f] == Vec4::ZERO && drop[f] == 0.0 {
+                continue;
+            }
+            holds[leg.foot.index()] = Some(c.inverse() * Quat::from_rotation_y(o[f].w) * c);
+            let p = &played.positions[f];
+            let (hip, old_knee, ankle) =
+                (p[leg.up.index()] + down, p[leg.lower.index()] + down, p[leg.foot.index()] + down);
+            let target = p[leg.foot.index()] + o[f].truncate();
+            let (upper, lower) = (hip.distance(old_knee), old_knee.distance(ankle));
+            let bend = old_knee - hip;
+            let new_knee = knee(
+                hip,
+                target,
+                upper,
+                lower,
+                bend - (ankle - hip).normalize_or_zero() * bend.dot((ankle - hip).normalize_or_zero()),
+            );
+            let first =
+                Quat::from_rotation_arc(bend.normalize_or(Vec3::NEG_Y), (new_knee - hip).normalize_or(Vec3::NEG_Y));
+            let moved_ankle = hip + first * (ankle - hip);
+            let second = Quat::from_rotation_arc(
+                (moved_ankle - new_knee).normalize_or(Vec3::NEG_Y),
+                (target - new_knee).normalize_or(Vec3::NEG_Y),
+            );
+            turns[leg.up.index()] = Some(c.inverse() * first * c);
+            turns[leg.lower.index()] = Some(c.inverse() * second * c);
+        }
+        write_turns(bvh, &world, &turns, &holds, frame);
+        if let (Some(r), true) = (root, drop[f] > 0.0) {
+            move_root(bvh, r, fit, frame, c.inverse() * down);
+        }
+    }
+    Ok(edited)
+}
+
+/// Writes into `frame` the local rotations that turn each joint with a `turns` entry by it on
+/// top of the rotation it inherits, and give each joint with a `holds` entry its world
+/// rotation as it was, turned by that entry (file axes; `world` is the frame's world
+/// transforms before the edit). Every other joint keeps its local rotation.
+fn write_turns(bvh: &Bvh, world: &[Transform], turns: &[Option<Quat>], holds: &[Option<Quat>], frame: &mut [f32]) {
+    let mut new_world: Vec<Quat> = Vec::with_capacity(bvh.joints.len());
+    for (j, joint) in bvh.joints.iter().enumerate() {
+        let parent_old = joint.parent.map_or(Quat::IDENTITY, |p| world[p.index()].rotation);
+        let parent_new = joint.parent.map_or(Quat::IDENTITY, |p| new_world[p.index()]);
+        let local = parent_old.inverse() * world[j].rotation;
+        let inherited = parent_new * local;
+        let wanted = match (turns[j], holds[j]) {
+            (Some(turn), _) => turn * inherited,
+            (None, Some(hold)) => hold * world[j].rotation,
+            (None, None) => inherited,
+        };
+        new_world.push(wanted);
+        if wanted != inherited {
+            let range = joint.first_channel..joint.first_channel + joint.channels.len();
+            euler::set_rotation(joint, &mut frame[range], (parent_new.inverse() * wanted).normalize());
+        }
+    }
+}
+
+/// Moves the root by `delta` (scene metres turned into file axes) through its position
+/// channels.
+fn move_root(bvh: &Bvh, root: JointId, fit: &Fit, frame: &mut [f32], delta_file_axes: Vec3) {
+    let joint = bvh.joint(root);
+    let delta = delta_file_axes / fit.root_scale.max(1e-9);
+    for (k, channel) in joint.channels.iter().enumerate() {
+        if let Channel::Position(axis) = channel {
+            frame[joint.first_channel + k] += axis.of(delta);
+        }
+    }
+}
+
+/// The feet's report: contacts and sliding of the motion as read (`before`), and of the
+/// locked motion when there is one.
+pub fn report(
+    before: &Expected<'_>,
+    after: Option<&Expected<'_>>,
+    bvh: &Bvh,
+    fit: &Fit,
+    soles: &[Sole; 2],
+) -> Option<FeetReport> {
+    let dt = bvh.motion.frame_time_secs;
+    let feet = [Role::LeftFoot, Role::RightFoot].map(|r| fit.mapping.get(r));
+    let played = Played::new(before);
+    let locked = after.map(Played::new);
+    let mut reports = Vec::new();
+    let mut heights = Vec::new();
+    for ((foot, sole), toes) in feet.iter().zip(soles).zip([Role::LeftToes, Role::RightToes]) {
+        let foot = (*foot)?;
+        let leg = Leg { up: foot, lower: foot, foot, toes: fit.mapping.get(toes) };
+        let (contact, _) = foot_offsets(&leg, sole, &played, dt);
+        for (f, c) in contact.iter().enumerate() {
+            if *c && !sole.points.is_empty() {
+                heights.push(sole.posed(&played.skinning[f]).iter().map(|p| p.y).fold(f32::INFINITY, f32::min));
+            }
+        }
+        reports.push(FootReport {
+            joint: bvh.joint(foot).name.clone(),
+            contacts: contact::runs(&contact).len(),
+            contact_frames: contact.iter().filter(|c| **c).count(),
+            before: contact::sliding(sole, &played.skinning, &contact, dt),
+            after: locked.as_ref().map(|l| contact::sliding(sole, &l.skinning, &contact, dt)),
+        });
+    }
+    let upper = upper_body_turn(bvh, fit, &played, locked.as_ref());
+    let root_lowered_m = match (&locked, bvh.roots().next()) {
+        (Some(l), Some(r)) => (0..played.positions.len())
+            .map(|f| played.positions[f][r.index()].y - l.positions[f][r.index()].y)
+            .fold(0.0, f32::max),
+        _ => 0.0,
+    };
+    Some(FeetReport {
+        locked: after.is_some(),
+        feet: reports,
+        floor_offset_m: if heights.is_empty() { 0.0 } else { heights.iter().sum::<f32>() / heights.len() as f32 },
+        root_lowered_m,
+        upper_body_turn_p95_deg: upper,
+    })
+}
+
+/// The 95th percentile of the angle between each bone above the legs before and after.
+fn upper_body_turn(bvh: &Bvh, fit: &Fit, before: &Played, after: Option<&Played>) -> f32 {
+    let Some(after) = after else { return 0.0 };
+    let legs: Vec<JointId> =
+        [Role::LeftUpperLeg, Role::RightUpperLeg].iter().filter_map(|r| fit.mapping.get(*r)).collect();
+    let mut angles = Vec::new();
+    for (j, joint) in bvh.joints.iter().enumerate() {
+        let Some(p) = joint.parent else { continue };
+        if legs.iter().any(|l| map::is_ancestor(bvh, *l, JointId(j as u16))) {
+            continue;
+        }
+        for (a, b) in before.positions.iter().zip(&after.positions) {
+            let (u, v) = (a[j] - a[p.index()], b[j] - b[p.index()]);
+            if u.length() > 1e-6 && v.length() > 1e-6 {
+                angles.push(u.angle_between(v).to_degrees());
+            }
+        }
+    }
+    if angles.is_empty() {
+        return 0.0;
+    }
+    angles.sort_by(f32::total_cmp);
+    angles[(angles.len() - 1) * 95 / 100]
+}

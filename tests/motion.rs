@@ -1,0 +1,229 @@
+//! The motion options: `--fps` resamples to a fixed rate, `--max-error-mm` drops keys within
+//! a bound on the skin, `--feet lock` holds planted feet; and the joints against the skin.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::convert::{convert_and_verify_with, print_row, temp_dir};
+use crate::util::{corpus, root, run};
+
+/// Converts with `more` arguments and returns the report.
+fn convert(scan: &Path, bvh: &Path, out: &Path, more: &[&str]) -> Value {
+    let report = out.with_extension("json");
+    let mut args =
+        vec![scan.to_str().unwrap(), bvh.to_str().unwrap(), out.to_str().unwrap(), "--quiet", "--report"];
+    args.push(report.to_str().unwrap());
+    args.extend(more);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+}
+
+/// Frames of a fixed-rate clip of `frames` frames `dt` apart at `fps`: one at 0 and one every
+/// `1 / fps` seconds up to the end.
+fn fixed_rate_frames(frames: usize, dt: f64, fps: f64) -> usize {
+    let duration = (frames - 1) as f64 * dt;
+    (duration * fps + 1e-6).floor() as usize + 1
+}
+
+/// `--fps 30`: every channel of the file has the key count of a 30 fps clip of the motion's
+/// length; the check, the validator, three.js and Blender pass (on the 60 fps sample, and on
+/// the corpus's 120 fps walk).
+#[test]
+fn fps_resamples_every_channel_to_the_rate() {
+    let dir = temp_dir("fps");
+    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"))];
+    if let Some(c) = corpus("fps_resamples_every_channel_to_the_rate") {
+        cases.push((c.join("bodies/makehuman_hm08_base.obj"), c.join("motions/cmu_mb2010_walk_crlf.bvh")));
+    }
+    for (scan, motion) in cases {
+        let bvh = bvh2gltf::bvh::read(&motion).unwrap();
+        let want = fixed_rate_frames(bvh.motion.frame_count(), bvh.motion.frame_time_secs, 30.0);
+        let out = dir.join("fps.glb");
+        let (row, report) = convert_and_verify_with("fps", &scan, &motion, &out, &["--fps", "30"]);
+        print_row(&format!("{} at 30 fps", motion.file_name().unwrap().to_string_lossy()), &row);
+        let keys = bvh2gltf::check::read(&out).unwrap().channel_keys();
+        assert_eq!(keys.len(), report["motion"]["keys"].as_array().unwrap().len());
+        for k in &keys {
+            assert_eq!(k.keys, want, "{k:?}");
+        }
+        println!(
+            "{}: {} frames at {:.0} fps, {} keys on every one of {} channels at 30 fps",
+            motion.display(),
+            bvh.motion.frame_count(),
+            1.0 / bvh.motion.frame_time_secs,
+            want,
+            keys.len()
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The largest distance, over every vertex and every time in `times`, between two files'
+/// deformations (as the reference skinner reads them), millimetres.
+fn largest_difference_mm(a: &Path, b: &Path, times: &[f32]) -> f32 {
+    let (a, b) = (bvh2gltf::check::read(a).unwrap(), bvh2gltf::check::read(b).unwrap());
+    let mut worst = 0.0f32;
+    for &t in times {
+        for (p, q) in a.skin(Some(t)).iter().zip(b.skin(Some(t))) {
+            for (x, y) in p.iter().zip(&q) {
+                worst = worst.max(x.distance(*y));
+            }
+        }
+    }
+    worst * 1e3
+}
+
+/// `--max-error-mm E`: the reduced file, read back, deforms every vertex within E of the
+/// full-rate file at every BVH frame time, and holds less animation data.
+#[test]
+fn reduced_keys_keep_every_vertex_within_the_bound() {
+    let dir = temp_dir("reduce");
+    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"), "1")];
+    if let Some(c) = corpus("reduced_keys_keep_every_vertex_within_the_bound") {
+        for (motion, mm) in [("biovision_boxing_toes.bvh", "1"), ("cmu_max_131_01.bvh", "1"), ("cmu_max_131_01.bvh", "3")]
+        {
+            cases.push((c.join("bodies/makehuman_hm08_base.obj"), c.join("motions").join(motion), mm));
+        }
+    }
+    for (scan, motion, mm) in cases {
+        let (full, reduced) = (dir.join("full.glb"), dir.join("reduced.glb"));
+        let a = convert(&scan, &motion, &full, &[]);
+        let b = convert(&scan, &motion, &reduced, &["--max-error-mm", mm]);
+        let bound: f32 = mm.parse().unwrap();
+        let (n, dt) = (a["frames"].as_u64().unwrap() as usize, a["frame_time_secs"].as_f64().unwrap());
+        let times: Vec<f32> = (0..n).map(|f| (f as f64 * dt) as f32).collect();
+        let worst = largest_difference_mm(&full, &reduced, &times);
+        let (bytes, full_bytes) =
+            (b["check"]["animation_bytes"].as_u64().unwrap(), a["check"]["animation_bytes"].as_u64().unwrap());
+        let r = &b["motion"]["reduction"];
+        println!(
+            "{} at {mm} mm: {} of {} frames kept, animation data {bytes} of {full_bytes} bytes ({:.3}), proved bound \
+             {:.3} mm, file against full-rate file {worst:.3} mm over {n} frame times, reduction {:.0} ms",
+            motion.file_name().unwrap().to_string_lossy(),
+            r["frames_kept"],
+            r["frames"],
+            bytes as f64 / full_bytes as f64,
+            r["bound_mm"].as_f64().unwrap(),
+            r["time_ms"].as_f64().unwrap()
+        );
+        assert!(worst <= bound, "{worst} mm");
+        assert!(r["bound_mm"].as_f64().unwrap() <= f64::from(bound));
+        assert!(b["check"]["passed"].as_bool().unwrap() && b["check"]["frames"].as_u64() == Some(n as u64));
+        assert_eq!(bytes, b["motion"]["animation_bytes"].as_u64().unwrap(), "the file holds what the clip says");
+        assert!(bytes < full_bytes, "{bytes} of {full_bytes}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The feet's figures of a report: sliding before and after over both feet, the worst mean
+/// skate speed and sole height after (zero for an unlocked conversion).
+fn feet(report: &Value) -> (f64, f64, f64, f64) {
+    let feet = report["motion"]["feet"]["feet"].as_array().unwrap();
+    let sum = |k: &str| feet.iter().filter_map(|f| f[k]["total_m"].as_f64()).sum::<f64>();
+    let worst = |k: &str| feet.iter().filter_map(|f| f["after"][k].as_f64()).fold(0.0, f64::max);
+    (sum("before"), sum("after"), worst("mean_speed_m_s"), worst("worst_height_m"))
+}
+
+/// `--feet lock` on the walks and the climb-like capture: the touching soles slide at most
+/// 15% of what they slide unlocked, slower than 3 cm/s on average, on y = 0 within 1 cm,
+/// with the upper body's bones turned less than a degree at p95; the file passes everywhere.
+/// Without the flag the file is the same as with `--feet free`.
+#[test]
+fn locked_feet_stay_planted_on_the_floor() {
+    let dir = temp_dir("feet");
+    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"))];
+    if let Some(c) = corpus("locked_feet_stay_planted_on_the_floor") {
+        for body in ["makehuman_hm08_base.obj", "smpl_male_tpose.obj", "rigged_figure_bindpose_derived.obj"] {
+            for motion in ["cmu_mb2010_walk_crlf.bvh", "cmu_max_131_01.bvh"] {
+                cases.push((c.join("bodies").join(body), c.join("motions").join(motion)));
+            }
+        }
+    }
+    for (k, (scan, motion)) in cases.iter().enumerate() {
+        let (free, locked) = (dir.join("free.glb"), dir.join("locked.glb"));
+        let a = convert(scan, motion, &free, &[]);
+        let b = if k < 2 {
+            let (row, b) = convert_and_verify_with("feet", scan, motion, &locked, &["--feet", "lock"]);
+            print_row("locked feet", &row);
+            b
+        } else {
+            convert(scan, motion, &locked, &["--feet", "lock"])
+        };
+        let (before, after, speed, height) = feet(&b);
+        let upper = b["motion"]["feet"]["upper_body_turn_p95_deg"].as_f64().unwrap();
+        println!(
+            "{} + {}: sliding {before:.3} m free, {after:.3} m locked ({:.2}); mean skate speed {:.1} cm/s; soles \
+             within {:.1} mm of y = 0; floor offset {:+.3} m; root lowered {:.3} m; upper body p95 {upper:.2} deg",
+            scan.file_name().unwrap().to_string_lossy(),
+            motion.file_name().unwrap().to_string_lossy(),
+            after / before,
+            speed * 100.0,
+            height * 1e3,
+            b["motion"]["feet"]["floor_offset_m"].as_f64().unwrap(),
+            b["motion"]["feet"]["root_lowered_m"].as_f64().unwrap(),
+        );
+        assert_eq!(feet(&a).0, before, "the same contacts and sliding before the lock");
+        assert!(after <= 0.15 * before, "{after} of {before}");
+        assert!(speed < 0.03 && height <= 0.01 && upper <= 1.0, "{speed} {height} {upper}");
+        assert!(b["check"]["passed"].as_bool().unwrap());
+    }
+    let (default, free) = (dir.join("default.glb"), dir.join("free2.glb"));
+    convert(&cases[0].0, &cases[0].1, &default, &[]);
+    convert(&cases[0].0, &cases[0].1, &free, &["--feet", "free"]);
+    assert!(std::fs::read(&free).unwrap() == std::fs::read(&default).unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A leg joint with one rotation channel cannot hold the IK's rotations: `--feet lock` says
+/// so, naming the joint and its line, and writes nothing.
+#[test]
+fn feet_lock_names_a_leg_joint_it_cannot_turn() {
+    let dir = temp_dir("feet-bad");
+    let dance = std::fs::read_to_string(root().join("samples/dance.bvh")).unwrap();
+    let line = dance.lines().position(|l| l.trim() == "JOINT LeftLeg").unwrap() + 1;
+    let mut lines: Vec<String> = dance.lines().map(str::to_owned).collect();
+    let channels = lines[line + 2].trim().to_owned();
+    assert!(channels.starts_with("CHANNELS 3"), "{channels}");
+    lines[line + 2] = "CHANNELS 1 Xrotation".into();
+    // The knee's last two values dropped from every frame line.
+    let parsed = bvh2gltf::bvh::read(&root().join("samples/dance.bvh")).unwrap();
+    let first = parsed.joint(parsed.find("LeftLeg").unwrap()).first_channel;
+    let motion = lines.iter().position(|l| l.starts_with("Frame Time")).unwrap();
+    let bvh = dir.join("one-axis-knee.bvh");
+    let text: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i <= motion {
+                return l.clone();
+            }
+            let values: Vec<&str> = l.split_whitespace().collect();
+            let kept: Vec<&str> =
+                values.iter().enumerate().filter(|(k, _)| *k != first + 1 && *k != first + 2).map(|(_, v)| *v).collect();
+            kept.join(" ")
+        })
+        .collect();
+    std::fs::write(&bvh, text.join("\n") + "\n").unwrap();
+    let out = dir.join("out.glb");
+    let o = run(&["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap(), "--feet", "lock"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(&format!("line {line}")) && stderr.contains("LeftLeg with Xrotation"), "{stderr}");
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The skeleton lies inside the skin at rest on the samples, apart from the thumbs, which
+/// the coincidence places by the BVH's own proportions beyond the mannequin's mitten hands.
+#[test]
+fn the_skeleton_lies_inside_the_skin_at_rest() {
+    let dir = temp_dir("inside");
+    let r = convert(&root().join("samples/mannequin.obj"), &root().join("samples/dance.bvh"), &dir.join("o.glb"), &[]);
+    let at_rest: Vec<&str> =
+        r["check"]["outside"]["at_rest"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    println!("outside at rest: {at_rest:?}; in motion: {}", r["check"]["outside"]["frames"]);
+    assert!(at_rest.iter().all(|j| j.contains("Thumb")), "{at_rest:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
