@@ -83,7 +83,7 @@ pub(super) fn place_legs(found: &Found<'_>, placed: &mut Placement) -> Result<Pe
             leg.toes,
             toes,
             &["sole (the foot's vertices within 4% of stature of the floor)"],
-            format!("the sole's middle {} of the way from heel to toe tip, 2% of stature up", fraction::BALL),
+            format!("the sole's middle {} of the way from heel to toe tip, half way up the foot there and at most 2% of stature up", fraction::BALL),
         );
         placed.set(leg.tip, tip, &["sole"], "the middle of the sole's foremost vertices, at the foremost".into());
     }
@@ -319,7 +319,16 @@ fn foot(positions: &[Vec3], parts: &[Option<Part>], part: Part, height: f32) -> 
     let near: Vec<&Vec3> = sole.iter().filter(|p| (p.z - ball_z).abs() < 0.01 * height).collect();
     let (lo, hi) = near.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
     let x = if lo <= hi { (lo + hi) / 2.0 } else { tip.x };
-    Some((Vec3::new(x, 0.02 * height, ball_z), tip))
+    // Half way up the foot there (where its top is below 4% of stature, the ball sits inside
+    // it and not above a low instep), at most 2% of stature up.
+    let top = positions
+        .iter()
+        .zip(parts)
+        .filter(|(p, q)| **q == Some(part) && p.y < 0.1 * height && (p.z - ball_z).abs() < 0.01 * height)
+        .map(|(p, _)| p.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let y = if top.is_finite() { (0.5 * top).min(0.02 * height) } else { 0.02 * height };
+    Some((Vec3::new(x, y, ball_z), tip))
 }
 
 /// One arm's vertices and triangles.
