@@ -6,7 +6,8 @@
 //! conversion within 3 times the `tobj` load, the weights stage within half of it; peak heap
 //! within 3 times the output file. Then the same body dressed in generated trousers of 100k
 //! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files: the same
-//! 3x target.
+//! 3x target. Between the two, the motion stages once (`--feet lock --max-error-mm 1`), with
+//! the time of locking the feet and of reducing the keys.
 
 // A benchmark stops at the first failure, with the reason.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -62,6 +63,29 @@ fn main() {
     let options = Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() };
     let (total_ms, done, stage_peaks, base) = best_of_three(&options);
     report(&scan, &bvh, &out, tobj_ms, tobj_peak, total_ms, &done, &stage_peaks, base);
+    // The motion stages on the same body and motion, once: feet locked and keys reduced to
+    // 1 mm (the check then compares every frame time).
+    let edited = Options { feet: bvh2gltf::convert::Feet::Lock, max_error_mm: Some(1.0), ..options.clone() };
+    let start = Instant::now();
+    let done = convert_with_progress(&edited, &mut |_| {}).unwrap();
+    let stage = |name: &str| done.timings_ms.iter().find(|(s, _)| s == name).map_or(0.0, |t| t.1);
+    let m = &done.report.motion;
+    let r = m.reduction.as_ref().unwrap();
+    println!(
+        "--feet lock --max-error-mm 1: lock feet {:.1} ms ({:.2} x tobj), reduce keys {:.1} ms ({:.2} x tobj): {} of {} \
+         frames kept, animation {} of {} bytes, bound {:.3} mm, checked {:.3} mm; whole run {:.1} ms",
+        stage("lock feet"),
+        stage("lock feet") / tobj_ms,
+        stage("reduce keys"),
+        stage("reduce keys") / tobj_ms,
+        r.frames_kept,
+        r.frames,
+        m.animation_bytes,
+        m.full_rate_animation_bytes,
+        r.bound_mm,
+        r.checked_mm.unwrap_or(f32::NAN),
+        start.elapsed().as_secs_f64() * 1e3
+    );
     let garment_vertices: usize =
         std::env::var("BVH2GLTF_BENCH_GARMENT_VERTICES").ok().and_then(|v| v.parse().ok()).unwrap_or(100_000);
     if garment_vertices > 0 {

@@ -182,46 +182,18 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let mesh = stages.run("read scan", || crate::body::read::read(&options.scan))?;
     let body_name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
     let garments = stages.run("read garments", || dress::read(&options.garments, &[body_name.as_str()]))?;
-    let inputs = [&options.scan, &options.bvh].into_iter().chain(&options.garments);
-    if inputs.into_iter().any(|input| same_file(&options.out, input)) {
-        return Err(Error::Usage {
-            path: Some(options.out.clone()),
-            problem: Mismatch::new("an output apart from the inputs", "the output would overwrite an input"),
-        });
-    }
+    refuse_overwriting_an_input(options)?;
     let (body, survey) = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
-    let fit_error = |problem: Mismatch| Error::Fit { path: options.bvh.clone(), problem };
-    let fit = stages.run("coincide", || {
-        let mapping = fit::map::map(&bvh, &options.map).map_err(fit_error)?;
-        fit::fit(&bvh, mapping, &body.skeleton).map_err(fit_error)
-    })?;
+    let fit = stages.run("coincide", || coincide(options, &bvh, &body.skeleton))?;
     let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
     let weights = stages.run("weight", || {
         skin::compute(options.weights, &bvh, &fit, &scene, &mesh.triangles, &body.parts, body.stature_m)
     });
-    let moving = match options.fps {
-        Some(fps) => Some(
-            stages
-                .run("resample", || motion::resample::resample(&bvh, fps))
-                .map_err(|problem| Error::Usage { path: None, problem })?,
-        ),
-        None => None,
-    };
-    let moving = moving.as_ref().unwrap_or(&bvh);
     let floor_y = body.skeleton.lowest_y();
     let soles = motion::feet::soles(&bvh, &fit, &scene, &weights.influences);
-    let as_read = Expected::anchored(moving, &bvh, &fit, floor_y);
-    let locked = match options.feet {
-        Feet::Lock => Some(
-            stages
-                .run("lock feet", || motion::feet::lock(&as_read, moving, &fit, &soles))
-                .map_err(|problem| Error::Fit { path: options.bvh.clone(), problem })?,
-        ),
-        Feet::Free => None,
-    };
-    let moving = locked.as_ref().unwrap_or(moving);
-    let expected = as_read.with_motion(moving);
-    let feet_report = motion::feet::report(&as_read, locked.as_ref().map(|_| &expected), moving, &fit, &soles);
+    let (edited, feet_report) = edit_motion(options, &mut stages, &bvh, &fit, floor_y, &soles)?;
+    let moving = edited.as_ref().unwrap_or(&bvh);
+    let expected = Expected::anchored(moving, &bvh, &fit, floor_y);
     let full = stages.run("bake", || crate::bake::bake(moving, &fit));
     let mut warnings: Vec<String> = bvh.warnings.iter().map(|w| format!("{}: {w}", options.bvh.display())).collect();
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
@@ -241,18 +213,8 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     });
     let meshes: Vec<_> = std::iter::once(body_mesh).chain(garment_meshes).collect();
     let joints = export::joint_nodes(&bvh, &fit);
-    let (clip, reduction) = match options.max_error_mm {
-        Some(mm) => {
-            let margin = (mm * 1e-3 - REDUCTION_MARGIN_M).max(0.0);
-            let (clip, report) = stages.run("reduce keys", || motion::reduce::reduce(&full, &joints, &meshes, margin));
-            (clip, Some(report))
-        }
-        None => (full.clone(), None),
-    };
-    let mut motion_report =
-        MotionReport::new(&bvh, options.fps, &full, &clip, &joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>());
-    (motion_report.reduction, motion_report.feet) = (reduction, feet_report);
-    drop(full);
+    let (clip, mut motion_report) = reduce_keys(options, &mut stages, full, &joints, &meshes, &bvh);
+    motion_report.feet = feet_report;
     let asset = Asset {
         meshes,
         joints,
@@ -264,30 +226,16 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     drop((mesh, scene, weights, garments));
     stages.run("write", || export::write(&asset, &options.out, Format::for_path(&options.out)))?;
     *wrote = true;
-    // The check needs the positions and influences; the rest can go before it reads the file.
-    let Asset { mut meshes, clip, .. } = asset;
-    for m in &mut meshes {
-        (m.normals, m.uvs, m.triangles, m.texture) = (Vec::new(), Vec::new(), Vec::new(), None);
-    }
+    let (meshes, clip) = for_the_check(asset);
     let check = stages.run("check", || {
         let written = expect::Written { meshes: &meshes, body_surface: &body_surface };
-        let n = clip.times_secs.len();
-        let measured = options.check_frames.frames(n);
-        // A reduced clip is compared at every frame time: that is its promise.
-        let (compared, tolerance_m) = match options.max_error_mm {
-            Some(mm) => (CheckFrames::All.frames(n), mm * 1e-3),
-            None => (measured.clone(), TOLERANCE_M),
-        };
-        let plan = expect::Plan { times_secs: &clip.times_secs, compared, measured, tolerance_m };
-        expect::compare(&options.out, &expected, written, &plan)
+        expect::compare(&options.out, &expected, written, &check_plan(options, &clip.times_secs))
     })?;
     if let Some(r) = &mut motion_report.reduction {
         r.checked_mm = Some(check.max_difference_mm);
     }
     warnings.extend(check.outside.warning().map(|w| format!("{}: {w}", options.out.display())));
-    for g in &mut garment_reports {
-        g.inside = check.inside.iter().find(|(name, _)| *name == g.name).map(|(_, r)| *r);
-    }
+    garment_reports.iter_mut().for_each(|g| g.inside = check.inside_of(&g.name));
     let mapping = fit.mapping.roles.iter().map(|(r, j)| (r.body_joint(), bvh.joint(*j).name.clone())).collect();
     Ok(Conversion {
         out: options.out.clone(),
@@ -305,6 +253,79 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
             check,
         },
     })
+}
+
+/// The motion as the options edit it before the bake: resampled (`--fps`), then its feet
+/// locked (`--feet lock`); `None` when neither is asked for. Also the feet's report:
+/// contacts and sliding as the motion plays, and after the lock.
+fn edit_motion(
+    options: &Options,
+    stages: &mut Stages<'_>,
+    bvh: &crate::bvh::Bvh,
+    fit: &fit::Fit,
+    floor_y: f32,
+    soles: &[motion::feet::Sole; 2],
+) -> Result<(Option<crate::bvh::Bvh>, Option<motion::feet::FeetReport>)> {
+    let resampled = match options.fps {
+        Some(fps) => Some(
+            stages
+                .run("resample", || motion::resample::resample(bvh, fps))
+                .map_err(|problem| Error::Usage { path: None, problem })?,
+        ),
+        None => None,
+    };
+    let moving = resampled.as_ref().unwrap_or(bvh);
+    let as_played = Expected::anchored(moving, bvh, fit, floor_y);
+    let locked = match options.feet {
+        Feet::Lock => Some(
+            stages
+                .run("lock feet", || motion::feet::lock(&as_played, moving, fit, soles))
+                .map_err(|problem| Error::Fit { path: options.bvh.clone(), problem })?,
+        ),
+        Feet::Free => None,
+    };
+    let after = locked.as_ref().map(|l| as_played.with_motion(l));
+    let report = motion::feet::report(&as_played, after.as_ref(), moving, fit, soles);
+    drop(after);
+    Ok((locked.or(resampled), report))
+}
+
+/// The baked clip with its keys reduced (`--max-error-mm`) or as baked, and the motion's
+/// report.
+fn reduce_keys(
+    options: &Options,
+    stages: &mut Stages<'_>,
+    full: crate::bake::Clip,
+    joints: &[export::JointNode],
+    meshes: &[export::SkinnedMesh],
+    read: &crate::bvh::Bvh,
+) -> (crate::bake::Clip, MotionReport) {
+    let names: Vec<String> = joints.iter().map(|j| j.name.clone()).collect();
+    match options.max_error_mm {
+        Some(mm) => {
+            let bound = (mm * 1e-3 - REDUCTION_MARGIN_M).max(0.0);
+            let (clip, reduction) = stages.run("reduce keys", || motion::reduce::reduce(&full, joints, meshes, bound));
+            let mut report = MotionReport::new(read, options.fps, &full, &clip, &names);
+            report.reduction = Some(reduction);
+            (clip, report)
+        }
+        None => {
+            let report = MotionReport::new(read, options.fps, &full, &full, &names);
+            (full, report)
+        }
+    }
+}
+
+/// The check's frames and tolerance: the frames `--check-frames` names, and with reduced keys
+/// every frame time compared at the reduction's bound (that is its promise).
+fn check_plan<'a>(options: &Options, times_secs: &'a [f32]) -> expect::Plan<'a> {
+    let n = times_secs.len();
+    let measured = options.check_frames.frames(n);
+    let (compared, tolerance_m) = match options.max_error_mm {
+        Some(mm) => (CheckFrames::All.frames(n), mm * 1e-3),
+        None => (measured.clone(), TOLERANCE_M),
+    };
+    expect::Plan { times_secs, compared, measured, tolerance_m }
 }
 
 impl Conversion {
@@ -347,6 +368,35 @@ impl Conversion {
             c.file.bind_pose_error_m * 1e3,
         )
     }
+}
+
+/// The BVH's joints mapped onto roles and its skeleton coincided with the body's.
+fn coincide(options: &Options, bvh: &crate::bvh::Bvh, body: &crate::body::joint::Skeleton) -> Result<fit::Fit> {
+    let fit_error = |problem: Mismatch| Error::Fit { path: options.bvh.clone(), problem };
+    let mapping = fit::map::map(bvh, &options.map).map_err(fit_error)?;
+    fit::fit(bvh, mapping, body).map_err(fit_error)
+}
+
+/// An output that names an input is refused before anything is written.
+fn refuse_overwriting_an_input(options: &Options) -> Result<()> {
+    let inputs = [&options.scan, &options.bvh].into_iter().chain(&options.garments);
+    if inputs.into_iter().any(|input| same_file(&options.out, input)) {
+        return Err(Error::Usage {
+            path: Some(options.out.clone()),
+            problem: Mismatch::new("an output apart from the inputs", "the output would overwrite an input"),
+        });
+    }
+    Ok(())
+}
+
+/// What the check needs of the written asset: the meshes' positions and influences, and the
+/// clip's times; the rest is freed before it reads the file.
+fn for_the_check(asset: Asset) -> (Vec<export::SkinnedMesh>, crate::bake::Clip) {
+    let Asset { mut meshes, clip, .. } = asset;
+    for m in &mut meshes {
+        (m.normals, m.uvs, m.triangles, m.texture) = (Vec::new(), Vec::new(), Vec::new(), None);
+    }
+    (meshes, clip)
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {

@@ -216,6 +216,13 @@ pub struct OutsideFrame {
     pub joints: Vec<String>,
 }
 
+impl CheckReport {
+    /// How much of the garment `name` lies inside the body, if it is one.
+    pub fn inside_of(&self, name: &str) -> Option<InsideReport> {
+        self.inside.iter().find(|(n, _)| n == name).map(|(_, r)| *r)
+    }
+}
+
 impl OutsideReport {
     /// One line naming each joint the motion pushes through the skin, with the first frame it
     /// does; `None` when there is none.
@@ -234,15 +241,28 @@ impl OutsideReport {
     }
 }
 
-/// The names of the joints of skin 0 outside `enclosure` at `time`.
-fn joints_outside(model: &check::Model, enclosure: &Enclosure<'_>, time: Option<f32>) -> Vec<String> {
-    model
-        .joint_positions(0, time)
+/// The names of the joints of skin 0 at `time` outside the body `body` posed there
+/// (`surface` its closed surface).
+fn joints_outside(model: &check::Model, body: &[Vec3], surface: &[[u32; 3]], time: Option<f32>) -> Vec<String> {
+    let joints = model.joint_positions(0, time);
+    check::points_inside(body, surface, &joints)
         .iter()
         .enumerate()
-        .filter(|(_, p)| !enclosure.contains(**p))
+        .filter(|(_, inside)| !**inside)
         .filter_map(|(j, _)| model.joint_name(0, j))
         .collect()
+}
+
+/// Each garment's share inside the body posed at `time` (the body first in `posed`), kept
+/// where it is the worst so far.
+fn worst_inside(inside: &mut [InsideReport], posed: &[Vec<Vec3>], body_surface: &[[u32; 3]], time: f32) {
+    let enclosure = Enclosure::new(&posed[0], body_surface);
+    for (report, garment) in inside.iter_mut().zip(&posed[1..]) {
+        let share = enclosure.share_inside(garment);
+        if share > report.worst {
+            (report.worst, report.worst_time_secs) = (share, time);
+        }
+    }
 }
 
 /// Reads the written file with the reference skinner and compares every skinned mesh, at
@@ -266,13 +286,18 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
     let mut worst = vec![0.0f32; meshes.len()];
     let mut meters = model.strain_meters();
     let stored: Vec<&[Vec3]> = model.primitives.iter().map(|p| p.positions.as_slice()).collect();
-    let rest_enclosure = Enclosure::new(stored[0], body_surface);
-    let mut outside = OutsideReport { at_rest: joints_outside(&model, &rest_enclosure, None), frames: Vec::new() };
-    let mut inside: Vec<InsideReport> = stored[1..]
-        .iter()
-        .map(|g| rest_enclosure.share_inside(g))
-        .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
-        .collect();
+    let mut outside =
+        OutsideReport { at_rest: joints_outside(&model, stored[0], body_surface, None), frames: Vec::new() };
+    let dressed = stored.len() > 1;
+    let rest_enclosure = dressed.then(|| Enclosure::new(stored[0], body_surface));
+    let mut inside: Vec<InsideReport> = match &rest_enclosure {
+        Some(e) => stored[1..]
+            .iter()
+            .map(|g| e.share_inside(g))
+            .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
+            .collect(),
+        None => Vec::new(),
+    };
     let mut frames: Vec<usize> = plan.compared.iter().chain(&plan.measured).copied().collect();
     frames.sort_unstable();
     frames.dedup();
@@ -283,14 +308,10 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
             for (meter, got) in meters.iter_mut().zip(&theirs) {
                 meter.add(got, time);
             }
-            let enclosure = Enclosure::new(&theirs[0], body_surface);
-            for (report, garment) in inside.iter_mut().zip(&theirs[1..]) {
-                let share = enclosure.share_inside(garment);
-                if share > report.worst {
-                    (report.worst, report.worst_time_secs) = (share, time);
-                }
+            if dressed {
+                worst_inside(&mut inside, &theirs, body_surface, time);
             }
-            let joints: Vec<String> = joints_outside(&model, &enclosure, Some(time))
+            let joints: Vec<String> = joints_outside(&model, &theirs[0], body_surface, Some(time))
                 .into_iter()
                 .filter(|j| !outside.at_rest.contains(j))
                 .collect();

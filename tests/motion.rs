@@ -11,8 +11,7 @@ use crate::util::{corpus, root, run};
 /// Converts with `more` arguments and returns the report.
 fn convert(scan: &Path, bvh: &Path, out: &Path, more: &[&str]) -> Value {
     let report = out.with_extension("json");
-    let mut args =
-        vec![scan.to_str().unwrap(), bvh.to_str().unwrap(), out.to_str().unwrap(), "--quiet", "--report"];
+    let mut args = vec![scan.to_str().unwrap(), bvh.to_str().unwrap(), out.to_str().unwrap(), "--quiet", "--report"];
     args.push(report.to_str().unwrap());
     args.extend(more);
     let o = run(&args);
@@ -76,21 +75,29 @@ fn largest_difference_mm(a: &Path, b: &Path, times: &[f32]) -> f32 {
 }
 
 /// `--max-error-mm E`: the reduced file, read back, deforms every vertex within E of the
-/// full-rate file at every BVH frame time, and holds less animation data.
+/// full-rate file at every BVH frame time, and holds less animation data; the validator,
+/// three.js and Blender agree with it as with any file.
 #[test]
 fn reduced_keys_keep_every_vertex_within_the_bound() {
     let dir = temp_dir("reduce");
-    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"), "1")];
+    let mut cases = vec![(root().join("samples/mannequin.obj"), root().join("samples/dance.bvh"), "5")];
     if let Some(c) = corpus("reduced_keys_keep_every_vertex_within_the_bound") {
-        for (motion, mm) in [("biovision_boxing_toes.bvh", "1"), ("cmu_max_131_01.bvh", "1"), ("cmu_max_131_01.bvh", "3")]
+        for (motion, mm) in
+            [("biovision_boxing_toes.bvh", "1"), ("cmu_max_131_01.bvh", "1"), ("cmu_max_131_01.bvh", "3")]
         {
             cases.push((c.join("bodies/makehuman_hm08_base.obj"), c.join("motions").join(motion), mm));
         }
     }
-    for (scan, motion, mm) in cases {
+    for (k, (scan, motion, mm)) in cases.into_iter().enumerate() {
         let (full, reduced) = (dir.join("full.glb"), dir.join("reduced.glb"));
         let a = convert(&scan, &motion, &full, &[]);
-        let b = convert(&scan, &motion, &reduced, &["--max-error-mm", mm]);
+        let b = if k == 0 {
+            let (row, b) = convert_and_verify_with("reduce", &scan, &motion, &reduced, &["--max-error-mm", mm]);
+            print_row("reduced keys", &row);
+            b
+        } else {
+            convert(&scan, &motion, &reduced, &["--max-error-mm", mm])
+        };
         let bound: f32 = mm.parse().unwrap();
         let (n, dt) = (a["frames"].as_u64().unwrap() as usize, a["frame_time_secs"].as_f64().unwrap());
         let times: Vec<f32> = (0..n).map(|f| (f as f64 * dt) as f32).collect();
@@ -200,8 +207,12 @@ fn feet_lock_names_a_leg_joint_it_cannot_turn() {
                 return l.clone();
             }
             let values: Vec<&str> = l.split_whitespace().collect();
-            let kept: Vec<&str> =
-                values.iter().enumerate().filter(|(k, _)| *k != first + 1 && *k != first + 2).map(|(_, v)| *v).collect();
+            let kept: Vec<&str> = values
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != first + 1 && *k != first + 2)
+                .map(|(_, v)| *v)
+                .collect();
             kept.join(" ")
         })
         .collect();

@@ -107,6 +107,56 @@ impl<'a> Enclosure<'a> {
     }
 }
 
+/// Whether each of a few `points` is inside the closed surface of `triangles`, by the same
+/// rule as [`Enclosure::contains`], in one pass over the triangles and no grid: for the
+/// skeleton's joints at a frame, where building a grid over a large scan costs far more than
+/// the handful of rays.
+pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<bool> {
+    // The rays sorted along x, so each triangle meets only those over its footprint.
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    let ray = |i: usize| Vec2::new(points[i].x, points[i].y) + RAY_OFFSET;
+    order.sort_by(|&a, &b| ray(a).x.total_cmp(&ray(b).x));
+    let xs: Vec<f32> = order.iter().map(|&i| ray(i).x).collect();
+    let counts = triangles
+        .par_chunks(4096)
+        .map(|chunk| {
+            let mut counts = vec![(0u32, 0u32); points.len()];
+            for t in chunk {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+                let first = xs.partition_point(|x| *x < lo.x);
+                for (k, &i) in order.iter().enumerate().skip(first) {
+                    if xs[k] > hi.x {
+                        break;
+                    }
+                    let q = ray(i);
+                    if q.y < lo.y || q.y > hi.y {
+                        continue;
+                    }
+                    if let Some(z) = crossing(q, a, b, c) {
+                        let (above, below) = &mut counts[i];
+                        if z > points[i].z {
+                            *above += 1;
+                        } else {
+                            *below += 1;
+                        }
+                    }
+                }
+            }
+            counts
+        })
+        .reduce(
+            || vec![(0, 0); points.len()],
+            |mut x, y| {
+                for (a, b) in x.iter_mut().zip(y) {
+                    (a.0, a.1) = (a.0 + b.0, a.1 + b.1);
+                }
+                x
+            },
+        );
+    counts.iter().map(|(above, below)| above % 2 == 1 && below % 2 == 1).collect()
+}
+
 /// Where the line along z through `q` (x, y) crosses triangle `abc` (its z there), if it does.
 fn crossing(q: Vec2, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
     let (a2, b2, c2) = (Vec2::new(a.x, a.y), Vec2::new(b.x, b.y), Vec2::new(c.x, c.y));
@@ -148,6 +198,18 @@ mod tests {
         let quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
         let t = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
         (p, t)
+    }
+
+    #[test]
+    fn the_batch_test_agrees_with_the_grid() {
+        let (positions, triangles) = cube();
+        let enclosure = Enclosure::new(&positions, &triangles);
+        let points: Vec<Vec3> =
+            (0..50).map(|i| Vec3::new(0.05 * i as f32 - 0.3, 0.5 - 0.013 * i as f32, 0.02 * i as f32 - 0.4)).collect();
+        let batch = points_inside(&positions, &triangles, &points);
+        for (p, inside) in points.iter().zip(batch) {
+            assert_eq!(inside, enclosure.contains(*p), "{p}");
+        }
     }
 
     #[test]

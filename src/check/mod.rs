@@ -17,7 +17,7 @@ use crate::error::{Error, Mismatch, Result};
 pub mod inside;
 pub mod strain;
 
-pub use inside::{Enclosure, InsideReport};
+pub use inside::{points_inside, Enclosure, InsideReport};
 pub use strain::{StrainMeter, StrainReport};
 
 /// Largest distance allowed between a vertex skinned in the bind pose and the vertex as
