@@ -136,7 +136,7 @@ const DRESS_POSES: usize = 17;
 /// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
 /// feet and the key reduction run only when asked for).
 pub fn stage_count(options: &Options) -> u64 {
-    11 + u64::from(options.fps.is_some())
+    12 + u64::from(options.fps.is_some())
         + u64::from(options.max_error_mm.is_some())
         + u64::from(options.feet == Feet::Lock)
 }
@@ -285,7 +285,7 @@ fn edit_motion(
         Feet::Free => None,
     };
     let after = locked.as_ref().map(|l| as_played.with_motion(l));
-    let report = motion::feet::report(&as_played, after.as_ref(), moving, fit, soles);
+    let report = stages.run("measure feet", || motion::feet::report(&as_played, after.as_ref(), moving, fit, soles));
     drop(after);
     Ok((locked.or(resampled), report))
 }

@@ -116,7 +116,14 @@ impl<'a> Expected<'a> {
 
     /// The skinning matrices (`model_from_joint * joint_from_model`) at BVH frame `frame`.
     pub fn skinning(&self, frame: usize) -> Vec<Mat4> {
-        self.pose(frame).iter().zip(&self.bind_inverse).map(|(m, b)| *m * *b).collect()
+        self.pose_and_skinning(frame).1
+    }
+
+    /// [`Expected::pose`] and [`Expected::skinning`] at once.
+    pub fn pose_and_skinning(&self, frame: usize) -> (Vec<Mat4>, Vec<Mat4>) {
+        let pose = self.pose(frame);
+        let skinning = pose.iter().zip(&self.bind_inverse).map(|(m, b)| *m * *b).collect();
+        (pose, skinning)
     }
 
     /// `model_from_joint` per joint at BVH frame `frame`, scene space.

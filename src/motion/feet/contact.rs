@@ -10,6 +10,7 @@
 //! does not flicker.
 
 use glam::{Mat4, Vec2, Vec3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::skin::Influences;
@@ -125,6 +126,8 @@ pub struct Sliding {
     pub p95_speed_m_s: f32,
     /// The largest distance of the lowest sole point from y = 0 in contact, metres.
     pub worst_height_m: f32,
+    /// The lowest sole point's mean height in contact, metres.
+    pub mean_height_m: f32,
     /// The lowest sole point's height at the first and the last contact frame, metres.
     pub first_height_m: f32,
     /// As `first_height_m`, at the last contact frame.
@@ -139,14 +142,20 @@ pub fn sliding(sole: &Sole, skinning: &[Vec<Mat4>], contact: &[bool], dt: f64) -
     let mut speeds = Vec::new();
     let mut previous: Option<Vec<Vec3>> = None;
     let mut first = None;
-    for (f, planted) in contact.iter().enumerate() {
-        if !planted || sole.points.is_empty() {
+    let (mut sum, mut frames) = (0.0f32, 0usize);
+    let posed: Vec<Option<Vec<Vec3>>> = contact
+        .par_iter()
+        .zip(skinning)
+        .map(|(planted, skinning)| (*planted && !sole.points.is_empty()).then(|| sole.posed(skinning)))
+        .collect();
+    for posed in posed {
+        let Some(posed) = posed else {
             previous = None;
             continue;
-        }
-        let posed = sole.posed(&skinning[f]);
+        };
         let lowest = posed.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
         out.worst_height_m = out.worst_height_m.max(lowest.abs());
+        (sum, frames) = (sum + lowest, frames + 1);
         first.get_or_insert(lowest);
         out.last_height_m = lowest;
         if let Some(before) = &previous {
@@ -165,6 +174,7 @@ pub fn sliding(sole: &Sole, skinning: &[Vec<Mat4>], contact: &[bool], dt: f64) -
         previous = Some(posed);
     }
     out.first_height_m = first.unwrap_or(0.0);
+    out.mean_height_m = if frames == 0 { 0.0 } else { sum / frames as f32 };
     if !speeds.is_empty() {
         out.mean_speed_m_s = speeds.iter().sum::<f32>() / speeds.len() as f32;
         speeds.sort_by(f32::total_cmp);

@@ -15,6 +15,7 @@
 //! (file axes and units), so every later stage reads it as a captured motion.
 
 use glam::{Quat, Vec2, Vec3, Vec4};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::bvh::pose::{self, Transform};
@@ -101,7 +102,7 @@ fn legs(bvh: &Bvh, fit: &Fit) -> Result<[Leg; 2], Mismatch> {
 }
 
 /// Each foot's sole: the body's vertices within [`SOLE_HEIGHT_M`] of its lowest point that
-/// the foot and the joints below it carry whole; at most 2000 a foot, evenly taken.
+/// the foot and the joints below it carry whole; at most 1000 a foot, evenly taken.
 pub fn soles(bvh: &Bvh, fit: &Fit, positions: &[Vec3], influences: &[Influences]) -> [Sole; 2] {
     let lowest = positions.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
     let feet = [Role::LeftFoot, Role::RightFoot].map(|r| fit.mapping.get(r));
@@ -128,7 +129,7 @@ pub fn soles(bvh: &Bvh, fit: &Fit, positions: &[Vec3], influences: &[Influences]
         }
     }
     for sole in &mut soles {
-        let step = sole.points.len().div_ceil(2000).max(1);
+        let step = sole.points.len().div_ceil(1000).max(1);
         sole.points = sole.points.iter().step_by(step).copied().collect();
         sole.influences = sole.influences.iter().step_by(step).copied().collect();
     }
@@ -145,14 +146,27 @@ struct Played {
 
 impl Played {
     fn new(expected: &Expected<'_>) -> Played {
-        let n = expected.frame_count();
-        let positions = (0..n).map(|f| expected.pose(f).iter().map(|m| m.w_axis.truncate()).collect()).collect();
-        let skinning = (0..n).map(|f| expected.skinning(f)).collect();
+        let (positions, skinning) = (0..expected.frame_count())
+            .into_par_iter()
+            .map(|f| {
+                let (pose, skinning) = expected.pose_and_skinning(f);
+                (pose.iter().map(|m| m.w_axis.truncate()).collect::<Vec<Vec3>>(), skinning)
+            })
+            .unzip();
         Played { positions, skinning }
     }
 
     fn track(&self, j: JointId) -> Vec<Vec3> {
         self.positions.iter().map(|p| p[j.index()]).collect()
+    }
+}
+
+/// The frames a foot is in contact: its ankle or the ball of its foot planted.
+fn contacts(ankle: JointId, ball: Option<JointId>, played: &Played, dt: f64) -> Vec<bool> {
+    let heel = contact::planted(&played.track(ankle), dt);
+    match ball {
+        Some(b) => heel.iter().zip(contact::planted(&played.track(b), dt)).map(|(h, b)| *h || b).collect(),
+        None => heel,
     }
 }
 
@@ -168,9 +182,7 @@ impl Played {
 /// lowest sole point on y = 0.
 fn foot_offsets(leg: &Leg, sole: &Sole, played: &Played, dt: f64) -> (Vec<bool>, Vec<Vec4>) {
     let n = played.positions.len();
-    let heel = contact::planted(&played.track(leg.foot), dt);
-    let ball = leg.toes.map_or_else(|| vec![false; n], |t| contact::planted(&played.track(t), dt));
-    let contact: Vec<bool> = heel.iter().zip(&ball).map(|(h, b)| *h || *b).collect();
+    let contact = contacts(leg.foot, leg.toes, played, dt);
     let mut offset = vec![Vec4::ZERO; n];
     if sole.points.is_empty() {
         return (contact, offset);
@@ -394,16 +406,9 @@ pub fn report(
     let played = Played::new(before);
     let locked = after.map(Played::new);
     let mut reports = Vec::new();
-    let mut heights = Vec::new();
     for ((foot, sole), toes) in feet.iter().zip(soles).zip([Role::LeftToes, Role::RightToes]) {
         let foot = (*foot)?;
-        let leg = Leg { up: foot, lower: foot, foot, toes: fit.mapping.get(toes) };
-        let (contact, _) = foot_offsets(&leg, sole, &played, dt);
-        for (f, c) in contact.iter().enumerate() {
-            if *c && !sole.points.is_empty() {
-                heights.push(sole.posed(&played.skinning[f]).iter().map(|p| p.y).fold(f32::INFINITY, f32::min));
-            }
-        }
+        let contact = contacts(foot, fit.mapping.get(toes), &played, dt);
         reports.push(FootReport {
             joint: bvh.joint(foot).name.clone(),
             contacts: contact::runs(&contact).len(),
@@ -412,6 +417,9 @@ pub fn report(
             after: locked.as_ref().map(|l| contact::sliding(sole, &l.skinning, &contact, dt)),
         });
     }
+    // The mean over both feet's contact frames.
+    let frames: usize = reports.iter().map(|r| r.contact_frames).sum();
+    let heights: f32 = reports.iter().map(|r| r.before.mean_height_m * r.contact_frames as f32).sum();
     let upper = upper_body_turn(bvh, fit, &played, locked.as_ref());
     let root_lowered_m = match (&locked, bvh.roots().next()) {
         (Some(l), Some(r)) => (0..played.positions.len())
@@ -422,7 +430,7 @@ pub fn report(
     Some(FeetReport {
         locked: after.is_some(),
         feet: reports,
-        floor_offset_m: if heights.is_empty() { 0.0 } else { heights.iter().sum::<f32>() / heights.len() as f32 },
+        floor_offset_m: if frames == 0 { 0.0 } else { heights / frames as f32 },
         root_lowered_m,
         upper_body_turn_p95_deg: upper,
     })
