@@ -303,7 +303,10 @@ pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) ->
                 .zip(&offsets)
                 .map(|(leg, o)| {
                     let p = &played.positions[f];
-                    drop_needed(p[leg.up.index()], p[leg.foot.index()] + o[f].truncate(), 0.999 * length(leg, f))
+                    // At most a quarter of the leg: a target far out of reach is left short
+                    // rather than folding the body down to it.
+                    let reach = 0.999 * length(leg, f);
+                    drop_needed(p[leg.up.index()], p[leg.foot.index()] + o[f].truncate(), reach).min(0.25 * reach)
                 })
                 .fold(0.0, f32::max)
         })
@@ -331,13 +334,13 @@ pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) ->
             let target = p[leg.foot.index()] + o[f].truncate();
             let (upper, lower) = (hip.distance(old_knee), old_knee.distance(ankle));
             let bend = old_knee - hip;
-            let new_knee = knee(
-                hip,
-                target,
-                upper,
-                lower,
-                bend - (ankle - hip).normalize_or_zero() * bend.dot((ankle - hip).normalize_or_zero()),
-            );
+            let along = (ankle - hip).normalize_or_zero();
+            // The side the knee bends to; a straight leg bends the way its foot points.
+            let mut pole = bend - along * bend.dot(along);
+            if pole.length() < 1e-3 * upper {
+                pole = played.skinning[f][leg.foot.index()].transform_vector3(Vec3::Z);
+            }
+            let new_knee = knee(hip, target, upper, lower, pole);
             let first =
                 Quat::from_rotation_arc(bend.normalize_or(Vec3::NEG_Y), (new_knee - hip).normalize_or(Vec3::NEG_Y));
             let moved_ankle = hip + first * (ankle - hip);
@@ -459,4 +462,46 @@ fn upper_body_turn(bvh: &Bvh, fit: &Fit, before: &Played, after: Option<&Played>
     }
     angles.sort_by(f32::total_cmp);
     angles[(angles.len() - 1) * 95 / 100]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_knee_meets_both_bones_on_the_side_it_bends_to() {
+        let (hip, target) = (Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.1, 0.1, 0.0));
+        let k = knee(hip, target, 0.5, 0.45, Vec3::Z);
+        assert!((k.distance(hip) - 0.5).abs() < 1e-5 && (k.distance(target) - 0.45).abs() < 1e-5, "{k}");
+        assert!(k.z > 0.0, "{k}");
+        // Out of reach: the leg straight towards the target.
+        let far = knee(hip, Vec3::new(0.0, -1.0, 0.0), 0.5, 0.45, Vec3::Z);
+        assert!(far.abs_diff_eq(Vec3::new(0.0, 0.5, 0.0), 1e-2), "{far}");
+    }
+
+    #[test]
+    fn the_root_drops_just_enough_and_the_drop_covers_every_need_nearby() {
+        assert!((drop_needed(Vec3::new(0.0, 1.0, 0.0), Vec3::ZERO, 0.9) - 0.1).abs() < 1e-6);
+        assert_eq!(drop_needed(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.0, 0.5, 0.0), 0.9), 0.0);
+        let mut need = vec![0.0f32; 40];
+        need[20] = 0.05;
+        need[21] = 0.03;
+        let drop = smooth_drop(&need, 3);
+        assert!(need.iter().zip(&drop).all(|(n, d)| d + 1e-7 >= *n), "{drop:?}");
+        assert_eq!(drop[10], 0.0);
+        assert!(drop[16] > 0.0 && drop[16] < drop[19], "eases in: {drop:?}");
+    }
+
+    #[test]
+    fn an_offset_eases_in_before_a_contact_and_out_after_it() {
+        let contact: Vec<bool> = (0..20).map(|f| (8..12).contains(&f)).collect();
+        let offset: Vec<Vec4> =
+            contact.iter().map(|c| if *c { Vec4::new(0.0, 0.1, 0.0, 0.0) } else { Vec4::ZERO }).collect();
+        let out = blend(&contact, &offset, 3);
+        let y: Vec<f32> = out.iter().map(|o| o.y).collect();
+        assert_eq!(y[4], 0.0);
+        assert!(y[5] > 0.0 && y[5] < y[6] && y[6] < y[7] && y[7] < 0.1, "{y:?}");
+        assert!(y[12] > y[13] && y[13] > y[14] && y[15] == 0.0, "{y:?}");
+        assert_eq!(y[9], 0.1);
+    }
 }
