@@ -226,15 +226,43 @@ fn feet_lock_names_a_leg_joint_it_cannot_turn() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The skeleton lies inside the skin at rest on the samples, apart from the thumbs, which
-/// the coincidence places by the BVH's own proportions beyond the mannequin's mitten hands.
+/// The sample's skeleton lies inside its skin at rest and through the whole dance.
 #[test]
-fn the_skeleton_lies_inside_the_skin_at_rest() {
+fn the_skeleton_lies_inside_the_skin() {
     let dir = temp_dir("inside");
     let r = convert(&root().join("samples/mannequin.obj"), &root().join("samples/dance.bvh"), &dir.join("o.glb"), &[]);
-    let at_rest: Vec<&str> =
-        r["check"]["outside"]["at_rest"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
-    println!("outside at rest: {at_rest:?}; in motion: {}", r["check"]["outside"]["frames"]);
-    assert!(at_rest.iter().all(|j| j.contains("Thumb")), "{at_rest:?}");
+    let outside = &r["check"]["outside"];
+    println!("outside at rest: {}; in motion: {}", outside["at_rest"], outside["frames"]);
+    assert_eq!(outside["at_rest"].as_array().map(Vec::len), Some(0), "{outside}");
+    assert_eq!(outside["frames"].as_array().map(Vec::len), Some(0), "{outside}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A motion that pushes joints through the skin says which, and when, in one warning line and
+/// in the report (hm08's index fingers leave its hands as the walk swings them).
+#[test]
+fn joints_pushed_through_the_skin_are_named_with_their_frame() {
+    let Some(c) = corpus("joints_pushed_through_the_skin_are_named_with_their_frame") else { return };
+    let dir = temp_dir("outside");
+    let (out, report) = (dir.join("o.glb"), dir.join("o.json"));
+    let o = run(&[
+        c.join("bodies/makehuman_hm08_base.obj").to_str().unwrap(),
+        c.join("motions/cmu_mb2010_walk_crlf.bvh").to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--quiet",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let frames = r["check"]["outside"]["frames"].as_array().unwrap();
+    println!("{stderr}");
+    assert!(!frames.is_empty());
+    let warning: Vec<&str> = stderr.lines().filter(|l| l.contains("lie outside it in motion")).collect();
+    assert_eq!(warning.len(), 1, "{stderr}");
+    let first = &frames[0];
+    let joint = first["joints"][0].as_str().unwrap();
+    assert!(warning[0].contains(&format!("{joint} at frame {}", first["frame"])), "{}", warning[0]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

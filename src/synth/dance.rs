@@ -40,7 +40,7 @@ const SKELETON: &[(&str, usize, [f32; 3])] = &[
     ("LeftFingerBase", 8, [5.0, 0.0, 0.0]),
     ("LeftHandIndex1", 9, [4.0, 0.0, 0.0]),
     ("End Site", 10, [4.0, 0.0, 0.0]),
-    ("LThumb", 8, [2.0, 0.0, 3.0]),
+    ("LThumb", 8, [2.0, 0.0, 1.5]),
     ("End Site", 9, [3.0, 0.0, 2.0]),
     ("RightShoulder", 4, [-3.0, 10.0, 0.0]),
     ("RightArm", 5, [-15.0, 0.0, 0.0]),
@@ -49,7 +49,7 @@ const SKELETON: &[(&str, usize, [f32; 3])] = &[
     ("RightFingerBase", 8, [-5.0, 0.0, 0.0]),
     ("RightHandIndex1", 9, [-4.0, 0.0, 0.0]),
     ("End Site", 10, [-4.0, 0.0, 0.0]),
-    ("RThumb", 8, [-2.0, 0.0, 3.0]),
+    ("RThumb", 8, [-2.0, 0.0, 1.5]),
     ("End Site", 9, [-3.0, 0.0, 2.0]),
 ];
 
