@@ -243,8 +243,14 @@ impl OutsideReport {
                 }
             }
         }
+        // The first few by name; the report lists every one.
+        const NAMED: usize = 6;
+        let more = joints.len().saturating_sub(NAMED);
+        joints.truncate(NAMED);
+        let rest =
+            if more > 0 { format!(" and {more} more (the report's check.outside lists them)") } else { String::new() };
         (!joints.is_empty())
-            .then(|| format!("joints inside the skin at rest lie outside it in motion: {}", joints.join(", ")))
+            .then(|| format!("joints inside the skin at rest lie outside it in motion: {}{rest}", joints.join(", ")))
     }
 }
 

@@ -45,11 +45,11 @@ struct Cli {
     #[arg(long, value_enum, default_value_t = FeetArg::Free)]
     feet: FeetArg,
     /// Resample the motion to N keys a second (rotations by slerp, translations linearly).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     fps: Option<f64>,
     /// Drop keys while every vertex stays within E millimetres of the full-rate deformation
     /// at every frame time (checked after writing).
-    #[arg(long, value_name = "E", value_parser = positive_mm)]
+    #[arg(long, value_name = "E", value_parser = positive_mm, allow_negative_numbers = true)]
     max_error_mm: Option<f32>,
     /// Write the measurements, mapping, coincidence table, weights, garments, motion and
     /// check as JSON.

@@ -266,3 +266,26 @@ fn joints_pushed_through_the_skin_are_named_with_their_frame() {
     assert!(warning[0].contains(&format!("{joint} at frame {}", first["frame"])), "{}", warning[0]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A rate or a bound that is no number of the kind asked for is refused in one line, and
+/// nothing is written.
+#[test]
+fn a_bad_rate_or_bound_is_refused() {
+    let dir = temp_dir("motion-args");
+    let out = dir.join("o.glb");
+    for (args, says) in [
+        (["--fps", "0"], "expected --fps from above 0 to 1000 frames a second, found 0"),
+        (["--fps", "-3"], "expected --fps from above 0 to 1000 frames a second, found -3"),
+        (["--max-error-mm", "-1"], "expected a length in millimetres above 0, found \"-1\""),
+        (["--max-error-mm", "x"], "expected a length in millimetres above 0, found \"x\""),
+    ] {
+        let mut all = vec!["samples/mannequin.obj", "samples/dance.bvh", out.to_str().unwrap()];
+        all.extend(args);
+        let o = run(&all);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!out.exists(), "{args:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
