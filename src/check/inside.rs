@@ -107,10 +107,11 @@ impl<'a> Enclosure<'a> {
     }
 }
 
-/// Whether each of a few `points` is inside the closed surface of `triangles`, by the same
-/// rule as [`Enclosure::contains`], in one pass over the triangles and no grid: for the
-/// skeleton's joints at a frame, where building a grid over a large scan costs far more than
-/// the handful of rays.
+/// Whether each of a few `points` is inside the closed surface of `triangles` (counter-
+/// clockwise from outside), by the rule of [`Enclosure::contains`] or, where the surface
+/// overlaps itself, by the winding number; in one pass over the triangles and no grid: for
+/// the skeleton's joints at a frame, where building a grid over a large scan costs far more
+/// than the handful of rays.
 pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<bool> {
     // The rays sorted along x, so each triangle meets only those over its footprint.
     let mut order: Vec<usize> = (0..points.len()).collect();
@@ -120,7 +121,7 @@ pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]
     let counts = triangles
         .par_chunks(4096)
         .map(|chunk| {
-            let mut counts = vec![(0u32, 0u32); points.len()];
+            let mut counts = vec![Crossings::default(); points.len()];
             for t in chunk {
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
@@ -134,27 +135,60 @@ pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]
                         continue;
                     }
                     if let Some(z) = crossing(q, a, b, c) {
-                        let (above, below) = &mut counts[i];
-                        if z > points[i].z {
-                            *above += 1;
-                        } else {
-                            *below += 1;
-                        }
+                        // Facing +z (counter-clockwise seen from above): the surface is left
+                        // going up the ray.
+                        let facing = (b - a).cross(c - a).z.signum() as i32;
+                        counts[i].add(z > points[i].z, facing);
                     }
                 }
             }
             counts
         })
         .reduce(
-            || vec![(0, 0); points.len()],
+            || vec![Crossings::default(); points.len()],
             |mut x, y| {
                 for (a, b) in x.iter_mut().zip(y) {
-                    (a.0, a.1) = (a.0 + b.0, a.1 + b.1);
+                    a.merge(b);
                 }
                 x
             },
         );
-    counts.iter().map(|(above, below)| above % 2 == 1 && below % 2 == 1).collect()
+    counts.iter().map(Crossings::inside).collect()
+}
+
+/// The crossings of the two rays from a point, along +z and along -z.
+#[derive(Debug, Clone, Copy, Default)]
+struct Crossings {
+    above: u32,
+    below: u32,
+    /// The winding numbers: crossings of triangles facing along the ray less those facing
+    /// against it.
+    winding_above: i32,
+    winding_below: i32,
+}
+
+impl Crossings {
+    fn add(&mut self, above: bool, facing: i32) {
+        if above {
+            (self.above, self.winding_above) = (self.above + 1, self.winding_above + facing);
+        } else {
+            (self.below, self.winding_below) = (self.below + 1, self.winding_below - facing);
+        }
+    }
+
+    fn merge(&mut self, other: Crossings) {
+        self.above += other.above;
+        self.below += other.below;
+        self.winding_above += other.winding_above;
+        self.winding_below += other.winding_below;
+    }
+
+    /// Inside by parity both ways (as [`Enclosure::contains`]), or, where a posed body
+    /// overlaps itself (two shells over the point make the parity even), by a winding number
+    /// of at least one both ways.
+    fn inside(&self) -> bool {
+        (self.above % 2 == 1 && self.below % 2 == 1) || (self.winding_above >= 1 && self.winding_below >= 1)
+    }
 }
 
 /// Where the line along z through `q` (x, y) crosses triangle `abc` (its z there), if it does.
@@ -210,6 +244,23 @@ mod tests {
         for (p, inside) in points.iter().zip(batch) {
             assert_eq!(inside, enclosure.contains(*p), "{p}");
         }
+    }
+
+    #[test]
+    fn a_point_inside_two_overlapping_cubes_is_inside() {
+        let (p, t) = cube();
+        // The cube's faces turned to face outwards, as a mesh's are.
+        let t: Vec<[u32; 3]> = t.iter().map(|[a, b, c]| [*a, *c, *b]).collect();
+        let shifted: Vec<Vec3> = p.iter().map(|v| *v + Vec3::new(0.3, 0.2, 0.4)).collect();
+        let positions: Vec<Vec3> = p.iter().chain(&shifted).copied().collect();
+        let triangles: Vec<[u32; 3]> = t.iter().copied().chain(t.iter().map(|tri| tri.map(|v| v + 8))).collect();
+        // In both cubes: the parity is even both ways, the winding two.
+        let inside = points_inside(
+            &positions,
+            &triangles,
+            &[Vec3::new(0.6, 0.6, 0.7), Vec3::new(0.1, 0.1, 0.1), Vec3::splat(2.0)],
+        );
+        assert_eq!(inside, vec![true, true, false]);
     }
 
     #[test]
