@@ -2,9 +2,10 @@
 //!
 //! Contacts are found from the motion as the body would play it ([`contact`]): the foot is
 //! planted while its ankle or the ball of the foot is slow and low. While it is planted, the
-//! foot keeps its own rotation and is only moved: by the offset that holds the part of the
-//! sole on the floor still (so it rolls from heel to toe about the points that touch instead
-//! of sliding) and sets the lowest point of the sole on y = 0. The offset eases in and out
+//! foot keeps its own pitch and roll and the heading it had when the contact began (a planted
+//! foot does not spin), and is moved: by the offset that holds the part of the sole on the
+//! floor still (so it rolls from heel to toe about the points that touch instead of sliding)
+//! and sets the lowest point of the sole on y = 0. The turn and the offset ease in and out
 //! over [`BLEND_SECS`] either side of a contact (smoothstep), so nothing pops.
 //!
 //! The leg then reaches the moved ankle by an analytic two-bone IK on hip-knee-ankle, the
