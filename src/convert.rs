@@ -179,6 +179,13 @@ fn written_files(out: &Path) -> [PathBuf; 2] {
 fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut bool) -> Result<Conversion> {
     let mut stages = Stages { on_stage, timings: Vec::new() };
     let bvh = stages.run("read BVH", || crate::bvh::read(&options.bvh))?;
+    if bvh.motion.frame_count() == 0 {
+        // A file may declare no frames; there is then no motion to convert or check.
+        return Err(Error::Fit {
+            path: options.bvh.clone(),
+            problem: Mismatch::new("a motion of at least one frame", "no frames after MOTION"),
+        });
+    }
     let mesh = stages.run("read scan", || crate::body::read::read(&options.scan))?;
     let body_name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
     let garments = stages.run("read garments", || dress::read(&options.garments, &[body_name.as_str()]))?;

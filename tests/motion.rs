@@ -289,3 +289,31 @@ fn a_bad_rate_or_bound_is_refused() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A BVH that declares no frames has no motion to convert: a one-line refusal naming it,
+/// exit 2, nothing written, with or without the motion options.
+#[test]
+fn a_motion_without_frames_is_refused() {
+    let dir = temp_dir("no-frames");
+    let dance = std::fs::read_to_string(root().join("samples/dance.bvh")).unwrap();
+    let bvh = dir.join("still.bvh");
+    std::fs::write(
+        &bvh,
+        format!("{}MOTION\nFrames: 0\nFrame Time: 0.0166667\n", &dance[..dance.find("MOTION").unwrap()]),
+    )
+    .unwrap();
+    let out = dir.join("o.glb");
+    for more in [&[][..], &["--feet", "lock", "--fps", "30", "--max-error-mm", "1"][..]] {
+        let mut args = vec!["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap()];
+        args.extend(more);
+        let o = run(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("still.bvh: expected a motion of at least one frame, found no frames after MOTION"),
+            "{stderr}"
+        );
+        assert!(!out.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -135,11 +135,25 @@ fn channel_frames<T: Copy + PartialEq>(values: &[T], frames: &[u32]) -> Vec<u32>
 }
 
 /// The clip with frames dropped while every vertex of `meshes` stays within `max_error_m` of
-/// `full`'s deformation at every frame time.
+/// `full`'s deformation at every frame time; a clip of fewer than three frames as it is.
 pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_error_m: f32) -> (Clip, ReductionReport) {
     let start = std::time::Instant::now();
-    let points = stand_ins(joints, meshes);
     let n = full.times_secs.len();
+    if n < 3 {
+        // Nothing between two keys to drop.
+        let report = ReductionReport {
+            max_error_mm: max_error_m * 1e3,
+            bound_mm: 0.0,
+            checked_mm: None,
+            frames: n,
+            frames_kept: n,
+            keys_before: keys(full),
+            keys_after: keys(full),
+            time_ms: 0.0,
+        };
+        return (full.clone(), report);
+    }
+    let points = stand_ins(joints, meshes);
     let poses: Vec<Vec<Mat4>> = (0..n).map(|f| between(joints, full, f, f, f)).collect();
     let fits = |a: usize, b: usize| {
         (a + 1..b).map(|f| distance(&points, &between(joints, full, a, b, f), &poses[f])).fold(0.0, f32::max)
@@ -159,10 +173,6 @@ pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_err
         bound = bound.max(worst);
         frames.push(b as u32);
         a = b;
-    }
-    if n == 1 {
-        frames.clear();
-        frames.push(0);
     }
     let mut clip = full.clone();
     for track in &mut clip.tracks {
