@@ -12,9 +12,13 @@
 //! frame the reduction poses those points with the full-rate and the reduced skeleton, and
 //! takes the largest distance.
 //!
-//! The sweep is greedy: from a kept frame, the next is kept as far on as every frame between
-//! stays within the bound when interpolated, at most [`MAX_STRETCH`] frames on. Every channel
-//! keeps the same frames, so the file holds one set of key times.
+//! Two greedy sweeps. The first is over frames: from a kept frame, the next is kept as far on
+//! as every frame between stays within the bound with every channel interpolated, at most
+//! [`MAX_STRETCH`] frames on. The second is per channel: each drops more of those keys while
+//! the joints it moves stay within the bound, the other channels as they are kept (the
+//! fingers of a still hand keep few keys where the arm needs many). Channels that keep the
+//! same frames share one set of key times in the file. The bound is then measured again over
+//! every frame with what is kept.
 
 use std::collections::HashSet;
 
@@ -46,7 +50,7 @@ pub struct ReductionReport {
     pub checked_mm: Option<f32>,
     /// Frames of the full-rate clip.
     pub frames: usize,
-    /// Frames kept.
+    /// Frames the first, shared sweep kept (each channel keeps these or fewer).
     pub frames_kept: usize,
     /// Keys before (every frame on every channel).
     pub keys_before: usize,
@@ -134,6 +138,114 @@ fn channel_frames<T: Copy + PartialEq>(values: &[T], frames: &[u32]) -> Vec<u32>
     }
 }
 
+/// Which keys each channel keeps, as frames of the full clip, and the poses they give.
+struct Kept<'a> {
+    full: &'a Clip,
+    joints: &'a [JointNode],
+    /// Per joint, the frames of its rotation keys.
+    rotations: Vec<Vec<u32>>,
+    /// Per joint, the frames of its translation keys, where it has a translation channel.
+    translations: Vec<Option<Vec<u32>>>,
+}
+
+/// Where `f` falls between the kept `frames`: the keys around it and how far between.
+fn around(frames: &[u32], f: usize) -> (usize, usize, f32) {
+    let k = frames.partition_point(|&x| x as usize <= f).saturating_sub(1);
+    let a = frames[k] as usize;
+    match frames.get(k + 1) {
+        Some(&b) if a < f => (a, b as usize, (f - a) as f32 / (b as usize - a) as f32),
+        _ => (a, a, 0.0),
+    }
+}
+
+/// A channel's interpolation at a frame: between frames `a` and `b`, `u` of the way.
+type Span = (usize, usize, f32);
+
+impl Kept<'_> {
+    /// The pose at frame `f`, with channel `channel` (joint, translation or not) interpolated
+    /// over `span` instead of its kept keys.
+    fn pose(&self, f: usize, channel: Option<(usize, bool, Span)>) -> Vec<Mat4> {
+        world(self.joints, |j| {
+            let track = &self.full.tracks[j];
+            let over = |translation: bool, frames: &[u32]| match channel {
+                Some((c, t, span)) if c == j && t == translation => span,
+                _ => around(frames, f),
+            };
+            let (a, b, u) = over(false, &self.rotations[j]);
+            let rotation = track.rotations[a].slerp(track.rotations[b], u);
+            let translation = match (&track.translations, &self.translations[j]) {
+                (Some(t), Some(frames)) => {
+                    let (a, b, u) = over(true, frames);
+                    t[a].lerp(t[b], u)
+                }
+                _ => self.joints[j].translation,
+            };
+            Mat4::from_rotation_translation(rotation, translation)
+        })
+    }
+}
+
+/// Per joint, itself and every joint below it.
+fn subtrees(joints: &[JointNode]) -> Vec<Vec<usize>> {
+    let mut below: Vec<Vec<usize>> = (0..joints.len()).map(|j| vec![j]).collect();
+    for j in (0..joints.len()).rev() {
+        if let Some(p) = joints[j].parent {
+            let mine = below[j].clone();
+            below[p].extend(mine);
+        }
+    }
+    below
+}
+
+/// The second pass, channel by channel: each drops more of the shared keys while the joints
+/// it moves stay within `max_error_m` of the full pose (the other channels as they are kept).
+fn thin_channels(kept: &mut Kept<'_>, points: &[Vec<Vec3>], poses: &[Vec<Mat4>], max_error_m: f32) {
+    let below = subtrees(kept.joints);
+    let channels: Vec<(usize, bool)> = (0..kept.joints.len())
+        .flat_map(|j| std::iter::once((j, false)).chain(kept.translations[j].is_some().then_some((j, true))))
+        .collect();
+    for (j, translation) in channels {
+        let keys =
+            if translation { kept.translations[j].clone().unwrap_or_default() } else { kept.rotations[j].clone() };
+        let fits = |kept: &Kept<'_>, a: usize, b: usize| {
+            (a + 1..b).all(|f| {
+                let span = (a, b, (f - a) as f32 / (b - a) as f32);
+                let pose = kept.pose(f, Some((j, translation, span)));
+                below[j].iter().all(|&k| {
+                    points[k]
+                        .iter()
+                        .all(|p| pose[k].transform_point3(*p).distance(poses[f][k].transform_point3(*p)) <= max_error_m)
+                })
+            })
+        };
+        let mut thinned = vec![keys[0]];
+        let mut i = 0;
+        while i + 1 < keys.len() {
+            let mut k = i + 1;
+            while k + 1 < keys.len()
+                && (keys[k + 1] - keys[i]) as usize <= MAX_STRETCH
+                && fits(kept, keys[i] as usize, keys[k + 1] as usize)
+            {
+                k += 1;
+            }
+            thinned.push(keys[k]);
+            i = k;
+        }
+        // Its own keys need key times of their own: taken only where they cost less than the
+        // shared keys, whose times the file holds anyway (a rotation key is 16 bytes, a
+        // translation 12, a time 4).
+        let value = if translation { 12 } else { 16 };
+        if (value + 4) * thinned.len() >= value * keys.len() {
+            continue;
+        }
+        if translation {
+            kept.translations[j] = Some(thinned);
+        } else {
+            kept.rotations[j] = thinned;
+        }
+    }
+}
+
 /// The clip with frames dropped while every vertex of `meshes` stays within `max_error_m` of
 /// `full`'s deformation at every frame time; a clip of fewer than three frames as it is.
 pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_error_m: f32) -> (Clip, ReductionReport) {
@@ -159,30 +271,31 @@ pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_err
         (a + 1..b).map(|f| distance(&points, &between(joints, full, a, b, f), &poses[f])).fold(0.0, f32::max)
     };
     let mut frames = vec![0u32];
-    let mut bound = 0.0f32;
     let mut a = 0usize;
     while a + 1 < n {
-        let (mut b, mut worst) = (a + 1, 0.0);
-        while b + 1 < n && b + 1 - a <= MAX_STRETCH {
-            let e = fits(a, b + 1);
-            if e > max_error_m {
-                break;
-            }
-            (b, worst) = (b + 1, e);
+        let mut b = a + 1;
+        while b + 1 < n && b + 1 - a <= MAX_STRETCH && fits(a, b + 1) <= max_error_m {
+            b += 1;
         }
-        bound = bound.max(worst);
         frames.push(b as u32);
         a = b;
     }
+    let mut kept = Kept {
+        full,
+        joints,
+        rotations: full.tracks.iter().map(|t| channel_frames(&t.rotations, &frames)).collect(),
+        translations: full.tracks.iter().map(|t| t.translations.as_ref().map(|v| channel_frames(v, &frames))).collect(),
+    };
+    thin_channels(&mut kept, &points, &poses, max_error_m);
+    // The bound of what is kept, over every frame and joint.
+    let bound = (0..n).map(|f| distance(&points, &kept.pose(f, None), &poses[f])).fold(0.0, f32::max);
     let mut clip = full.clone();
-    for track in &mut clip.tracks {
-        let kept = channel_frames(&track.rotations, &frames);
-        track.rotations = kept.iter().map(|&f| track.rotations[f as usize]).collect();
-        track.rotation_frames = Some(kept);
-        if let Some(t) = &mut track.translations {
-            let kept = channel_frames(t, &frames);
-            *t = kept.iter().map(|&f| t[f as usize]).collect();
-            track.translation_frames = Some(kept);
+    for ((track, rotations), translations) in clip.tracks.iter_mut().zip(kept.rotations).zip(kept.translations) {
+        track.rotations = rotations.iter().map(|&f| track.rotations[f as usize]).collect();
+        track.rotation_frames = Some(rotations);
+        if let (Some(t), Some(frames)) = (&mut track.translations, translations) {
+            *t = frames.iter().map(|&f| t[f as usize]).collect();
+            track.translation_frames = Some(frames);
         }
     }
     let report = ReductionReport {
