@@ -81,11 +81,18 @@ fn stand_ins(joints: &[JointNode], meshes: &[SkinnedMesh]) -> Vec<Vec<Vec3>> {
                 .iter()
                 .flat_map(|c| (0..8).map(move |k| *c + IVec3::new(k & 1, (k >> 1) & 1, (k >> 2) & 1)))
                 .collect();
-            if corners.len() >= vertices.len() {
-                return vertices;
-            }
-            let mut points: Vec<Vec3> = corners.into_iter().map(|c| c.as_vec3() * CELL_M).collect();
-            points.sort_by(|a, b| a.to_array().partial_cmp(&b.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+            let mut points: Vec<Vec3> = if corners.len() >= vertices.len() {
+                vertices
+            } else {
+                corners.into_iter().map(|c| c.as_vec3() * CELL_M).collect()
+            };
+            // Farthest from the joint first: a turn moves them most, so a stretch that does
+            // not fit is found out after a few points. Ties by position, for one order.
+            points.sort_by(|a, b| {
+                b.length_squared()
+                    .total_cmp(&a.length_squared())
+                    .then(a.to_array().partial_cmp(&b.to_array()).unwrap_or(std::cmp::Ordering::Equal))
+            });
             points
         })
         .collect()
@@ -200,6 +207,7 @@ fn subtrees(joints: &[JointNode]) -> Vec<Vec<usize>> {
 /// The second pass, channel by channel: each drops more of the shared keys while the joints
 /// it moves stay within `max_error_m` of the full pose (the other channels as they are kept).
 fn thin_channels(kept: &mut Kept<'_>, points: &[Vec<Vec3>], poses: &[Vec<Mat4>], max_error_m: f32) {
+    let max_sq = max_error_m * max_error_m;
     let below = subtrees(kept.joints);
     let channels: Vec<(usize, bool)> = (0..kept.joints.len())
         .flat_map(|j| std::iter::once((j, false)).chain(kept.translations[j].is_some().then_some((j, true))))
@@ -212,9 +220,9 @@ fn thin_channels(kept: &mut Kept<'_>, points: &[Vec<Vec3>], poses: &[Vec<Mat4>],
                 let span = (a, b, (f - a) as f32 / (b - a) as f32);
                 let pose = kept.pose(f, Some((j, translation, span)));
                 below[j].iter().all(|&k| {
-                    points[k]
-                        .iter()
-                        .all(|p| pose[k].transform_point3(*p).distance(poses[f][k].transform_point3(*p)) <= max_error_m)
+                    points[k].iter().all(|p| {
+                        pose[k].transform_point3(*p).distance_squared(poses[f][k].transform_point3(*p)) <= max_sq
+                    })
                 })
             })
         };
@@ -267,14 +275,20 @@ pub fn reduce(full: &Clip, joints: &[JointNode], meshes: &[SkinnedMesh], max_err
     }
     let points = stand_ins(joints, meshes);
     let poses: Vec<Vec<Mat4>> = (0..n).map(|f| between(joints, full, f, f, f)).collect();
+    let max_sq = max_error_m * max_error_m;
     let fits = |a: usize, b: usize| {
-        (a + 1..b).map(|f| distance(&points, &between(joints, full, a, b, f), &poses[f])).fold(0.0, f32::max)
+        (a + 1..b).all(|f| {
+            let pose = between(joints, full, a, b, f);
+            points.par_iter().zip(&pose).zip(&poses[f]).all(|((p, m), full)| {
+                p.iter().all(|p| m.transform_point3(*p).distance_squared(full.transform_point3(*p)) <= max_sq)
+            })
+        })
     };
     let mut frames = vec![0u32];
     let mut a = 0usize;
     while a + 1 < n {
         let mut b = a + 1;
-        while b + 1 < n && b + 1 - a <= MAX_STRETCH && fits(a, b + 1) <= max_error_m {
+        while b + 1 < n && b + 1 - a <= MAX_STRETCH && fits(a, b + 1) {
             b += 1;
         }
         frames.push(b as u32);
