@@ -30,9 +30,9 @@ use crate::bake::Clip;
 use crate::export::{JointNode, SkinnedMesh};
 
 /// The cube size that stands for a dense scan's vertices, metres. The bound it gives is at
-/// most the rotation error times the cube's diagonal above the vertices' own: 0.03 mm for a
+/// most the rotation error times the cube's diagonal above the vertices' own: 0.06 mm for a
 /// tenth of a degree.
-pub const CELL_M: f32 = 0.01;
+pub const CELL_M: f32 = 0.02;
 
 /// The longest stretch between two kept frames: long enough that a still moment costs next to
 /// nothing, short enough that the sweep stays linear in the frames.
