@@ -24,6 +24,8 @@
 
 /// Animation channels baked from the BVH onto the coincided skeleton.
 pub mod bake;
+/// Counting-sort bins (CSR), for the triangle grids.
+pub mod bins;
 /// The body: OBJ intake, pieces, orientation, slicing and measurement.
 pub mod body;
 /// The drive skeleton: BVH reading, posing and analysis.

@@ -9,6 +9,8 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::bins::Bins;
+
 /// A small offset of every ray off the grid's axes, so that a ray through a vertex or along
 /// an edge of a regular mesh does not count one crossing twice.
 const RAY_OFFSET: Vec2 = Vec2::new(1.234_567e-6, 2.345_678e-6);
@@ -20,8 +22,7 @@ pub struct Enclosure<'a> {
     origin: Vec2,
     cell: f32,
     dims: [usize; 2],
-    starts: Vec<u32>,
-    items: Vec<u32>,
+    columns: Bins,
 }
 
 impl<'a> Enclosure<'a> {
@@ -53,29 +54,16 @@ impl<'a> Enclosure<'a> {
                 (coords(a.min(b).min(c)), coords(a.max(b).max(c)))
             })
             .collect();
-        let mut counts = vec![0u32; dims[0] * dims[1] + 1];
-        for (l, h) in &ranges {
-            for z in l[1]..=h[1] {
-                for x in l[0]..=h[0] {
-                    counts[z * dims[0] + x + 1] += 1;
+        let columns = Bins::new(dims[0] * dims[1], |f| {
+            for (t, (l, h)) in ranges.iter().enumerate() {
+                for z in l[1]..=h[1] {
+                    for x in l[0]..=h[0] {
+                        f(t as u32, z * dims[0] + x);
+                    }
                 }
             }
-        }
-        for i in 1..counts.len() {
-            counts[i] += counts[i - 1];
-        }
-        let mut items = vec![0u32; counts[counts.len() - 1] as usize];
-        let mut fill = counts.clone();
-        for (t, (l, h)) in ranges.iter().enumerate() {
-            for z in l[1]..=h[1] {
-                for x in l[0]..=h[0] {
-                    let c = z * dims[0] + x;
-                    items[fill[c] as usize] = t as u32;
-                    fill[c] += 1;
-                }
-            }
-        }
-        Enclosure { positions, triangles, origin: lo, cell, dims, starts: counts, items }
+        });
+        Enclosure { positions, triangles, origin: lo, cell, dims, columns }
     }
 
     /// Whether `p` is inside: an odd number of crossings both in front of it and behind it.
@@ -87,7 +75,7 @@ impl<'a> Enclosure<'a> {
         }
         let i = c.y as usize * self.dims[0] + c.x as usize;
         let (mut above, mut below) = (0u32, 0u32);
-        for &t in &self.items[self.starts[i] as usize..self.starts[i + 1] as usize] {
+        for &t in self.columns.cell(i) {
             let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
             if let Some(z) = crossing(q, a, b, c) {
                 if z > p.z {

@@ -14,6 +14,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::Influences;
+use crate::bins::Bins;
 
 /// How far from the body a garment vertex may be and still be matched directly, as a
 /// fraction of stature (4%: about 7 cm on an adult, a loose trouser leg).
@@ -73,9 +74,8 @@ pub struct TriangleGrid<'a> {
     origin: Vec3,
     cell: f32,
     dims: [usize; 3],
-    /// Per cell, the start of its triangles in `items` (CSR, one more than the cells).
-    starts: Vec<u32>,
-    items: Vec<u32>,
+    /// Per cell, its triangles.
+    cells: Bins,
 }
 
 impl<'a> TriangleGrid<'a> {
@@ -102,52 +102,29 @@ impl<'a> TriangleGrid<'a> {
             .max((extent.x * extent.y * extent.z / (1 << 24) as f32).cbrt())
             .max(1e-6);
         let dims = (extent / cell).to_array().map(|e| e as usize + 1);
-        let mut grid = TriangleGrid {
-            positions,
-            triangles,
-            origin: lo,
-            cell,
-            dims,
-            starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
-            items: Vec::new(),
+        let coords = |p: Vec3| {
+            let q = (p - lo) / cell;
+            [0, 1, 2].map(|k| (q[k].max(0.0) as usize).min(dims[k] - 1))
         };
         let ranges: Vec<([usize; 3], [usize; 3])> = triangles
             .par_iter()
             .map(|t| {
                 let [a, b, c] = t.map(|v| positions[v as usize]);
-                (grid.coords(a.min(b).min(c)), grid.coords(a.max(b).max(c)))
+                (coords(a.min(b).min(c)), coords(a.max(b).max(c)))
             })
             .collect();
-        let each = |f: &mut dyn FnMut(usize, usize)| {
+        let cells = Bins::new(dims[0] * dims[1] * dims[2], |f| {
             for (t, (l, h)) in ranges.iter().enumerate() {
                 for z in l[2]..=h[2] {
                     for y in l[1]..=h[1] {
                         for x in l[0]..=h[0] {
-                            f(t, grid_index(dims, [x, y, z]));
+                            f(t as u32, grid_index(dims, [x, y, z]));
                         }
                     }
                 }
             }
-        };
-        let mut counts = vec![0u32; grid.starts.len()];
-        each(&mut |_, c| counts[c + 1] += 1);
-        for i in 1..counts.len() {
-            counts[i] += counts[i - 1];
-        }
-        let mut items = vec![0u32; counts[counts.len() - 1] as usize];
-        let mut fill = counts.clone();
-        each(&mut |t, c| {
-            items[fill[c] as usize] = t as u32;
-            fill[c] += 1;
         });
-        grid.starts = counts;
-        grid.items = items;
-        grid
-    }
-
-    fn coords(&self, p: Vec3) -> [usize; 3] {
-        let q = (p - self.origin) / self.cell;
-        [0, 1, 2].map(|k| (q[k].max(0.0) as usize).min(self.dims[k] - 1))
+        TriangleGrid { positions, triangles, origin: lo, cell, dims, cells }
     }
 
     /// The closest point of the surface to `p` no farther than `limit`, if any.
@@ -176,7 +153,7 @@ impl<'a> TriangleGrid<'a> {
                             continue;
                         }
                         let i = grid_index(self.dims, c.map(|v| v as usize));
-                        for &t in &self.items[self.starts[i] as usize..self.starts[i + 1] as usize] {
+                        for &t in self.cells.cell(i) {
                             let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
                             let (point, bary) = closest_on_triangle(p, a, b, c);
                             let distance = point.distance(p);
