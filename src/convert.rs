@@ -206,12 +206,14 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     warnings.extend(survey.warnings.iter().map(|w| format!("{}: {w}", options.scan.display())));
     let texture = export::mesh::texture(&mesh, &options.scan, &mut warnings);
     // The body's own piece: the closed surface garments take their weights from and are
-    // kept outside of.
-    let body_surface: Vec<[u32; 3]> =
-        mesh.triangles.iter().filter(|t| t.iter().all(|&v| body.parts[v as usize].is_some())).copied().collect();
+    // kept outside of, and the joints are tested against. `None` when it is the whole scan,
+    // which is then the check's own copy of the triangles.
+    let in_body = |t: &&[u32; 3]| t.iter().all(|&v| body.parts[v as usize].is_some());
+    let body_surface: Option<Vec<[u32; 3]>> =
+        (!mesh.triangles.iter().all(|t| in_body(&t))).then(|| mesh.triangles.iter().filter(in_body).copied().collect());
     let (garment_meshes, mut garment_reports) = stages.run("dress", || {
-        let surface =
-            skin::garment::BodySurface { positions: &scene, triangles: &body_surface, influences: &weights.influences };
+        let triangles = body_surface.as_deref().unwrap_or(&mesh.triangles);
+        let surface = skin::garment::BodySurface { positions: &scene, triangles, influences: &weights.influences };
         let poses = if garments.is_empty() { Vec::new() } else { expected.skinning_at(DRESS_POSES) };
         dress::dress(&garments, &body.frame, &surface, body.stature_m, &poses, &mut warnings)
     });
@@ -235,7 +237,7 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     *wrote = true;
     let (meshes, clip) = for_the_check(asset);
     let check = stages.run("check", || {
-        let written = expect::Written { meshes: &meshes, body_surface: &body_surface };
+        let written = expect::Written { meshes: &meshes, body_surface: body_surface.as_deref() };
         expect::compare(&options.out, &expected, written, &check_plan(options, &clip.times_secs))
     })?;
     if let Some(r) = &mut motion_report.reduction {

@@ -183,8 +183,9 @@ pub struct Written<'a> {
     /// The meshes.
     pub meshes: &'a [SkinnedMesh],
     /// The body's closed surface (indices into its vertices), inside which the later
-    /// meshes, its garments, are looked for.
-    pub body_surface: &'a [[u32; 3]],
+    /// meshes, its garments, are looked for; `None` for all of the body mesh's triangles
+    /// (as the file has them: seam copies stand where the vertices they copy do).
+    pub body_surface: Option<&'a [[u32; 3]]>,
 }
 
 /// Which frames the check looks at and how close it asks the file to be.
@@ -296,6 +297,7 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
             problem: Mismatch::new(format!("the skinned meshes {written:?}"), format!("{names:?}")),
         });
     }
+    let body_surface = body_surface.unwrap_or(&model.primitives[0].triangles);
     let mut worst = vec![0.0f32; meshes.len()];
     let mut meters = model.strain_meters();
     let stored: Vec<&[Vec3]> = model.primitives.iter().map(|p| p.positions.as_slice()).collect();

@@ -59,7 +59,9 @@ pub mod synth;
 pub use error::{Error, Location, Result};
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
-/// failed write leaves no partial file at `path`.
+/// failed write leaves no partial file at `path`: any reader sees the whole file or none.
+/// The file is not synced to the disk before the rename; on a 70 MB file that took as long
+/// again as writing it, and it guards only against a power cut, not against a failed write.
 ///
 /// # Errors
 /// [`Error::Io`] naming `path`.
@@ -82,8 +84,7 @@ pub fn atomic_write_with(
     let result = std::fs::File::create(&tmp).and_then(|file| {
         let mut w = std::io::BufWriter::new(file);
         write(&mut w)?;
-        std::io::Write::flush(&mut w)?;
-        w.get_ref().sync_all()
+        std::io::Write::flush(&mut w)
     });
     if let Err(e) = result.and_then(|()| std::fs::rename(&tmp, path)) {
         let _ = std::fs::remove_file(&tmp);

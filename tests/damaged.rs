@@ -90,7 +90,11 @@ fn bad_gltf_files() -> Vec<(&'static str, Vec<u8>, &'static str)> {
     let json_len = u32::from_le_bytes(wrong_chunk[12..16].try_into().unwrap());
     wrong_chunk[12..16].copy_from_slice(&(json_len + 4000).to_le_bytes());
     vec![
-        ("truncated.glb", good[..good.len() / 2].to_vec(), "expected a readable glTF file, found failed to fill"),
+        (
+            "truncated.glb",
+            good[..good.len() / 2].to_vec(),
+            "expected the 976 bytes the GLB header declares, found 488",
+        ),
         ("wrong_chunk_length.glb", wrong_chunk, "expected a readable glTF file, found JSON chunk length exceeds"),
         (
             "accessor_past_buffer.glb",

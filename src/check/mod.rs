@@ -15,6 +15,7 @@ use serde::Serialize;
 use crate::error::{Error, Mismatch, Result};
 
 pub mod inside;
+mod load;
 pub mod strain;
 
 pub use inside::{points_inside, Enclosure, InsideReport};
@@ -168,8 +169,9 @@ fn bad(path: &Path, expected: &'static str, found: impl Into<std::borrow::Cow<'s
 /// primitive breaks the glTF rules for one: positions, joints and weights for every vertex,
 /// finite positions, weights that sum to 1, joint indices within a skin that has joints.
 pub fn read(path: &Path) -> Result<Model> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| bad(path, "a readable glTF file", e.to_string()))?;
-    let get = |b: gltf::Buffer<'_>| buffers.get(b.index()).map(|d| &d.0[..]);
+    let loaded = load::load(path)?;
+    let doc = &loaded.document;
+    let get = |b: gltf::Buffer<'_>| loaded.buffer(b.index());
     let skins: Vec<SkinData> = doc
         .skins()
         .map(|skin| SkinData {
@@ -238,10 +240,10 @@ pub fn read(path: &Path) -> Result<Model> {
     if primitives.is_empty() {
         return Err(bad(path, "a node with a mesh and a skin", "none"));
     }
-    let nodes = read_nodes(&doc);
+    let nodes = read_nodes(doc);
     let node_names = doc.nodes().map(|n| n.name().map(str::to_owned)).collect();
-    let (channels, duration_secs) = read_animation(&doc, get, path)?;
-    let animation_bytes = animation_bytes(&doc);
+    let (channels, duration_secs) = read_animation(doc, get, path)?;
+    let animation_bytes = animation_bytes(doc);
     Ok(Model { path: path.into(), primitives, skins, nodes, node_names, channels, duration_secs, animation_bytes })
 }
 
@@ -258,14 +260,17 @@ where
     if primitive.mode() != gltf::mesh::Mode::Triangles {
         return Some(Vec::new());
     }
-    let flat: Vec<u32> = match reader.read_indices() {
-        Some(indices) => indices.into_u32().collect(),
-        None => (0..vertices as u32).collect(),
+    let mut indices: Box<dyn Iterator<Item = u32>> = match reader.read_indices() {
+        Some(indices) => Box::new(indices.into_u32()),
+        None => Box::new(0..vertices as u32),
     };
-    if flat.iter().any(|&i| i as usize >= vertices) {
-        return None;
+    // Straight into triangles: a copy of a million-vertex body's indices as one flat list
+    // would be a fifth of the file again at the check's peak.
+    let mut triangles = Vec::with_capacity(indices.size_hint().0 / 3);
+    while let (Some(a), Some(b), Some(c)) = (indices.next(), indices.next(), indices.next()) {
+        triangles.push([a, b, c]);
     }
-    Some(flat.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect())
+    triangles.iter().flatten().all(|&i| (i as usize) < vertices).then_some(triangles)
 }
 
 /// Every node's rest transform and parent.
