@@ -1,6 +1,6 @@
 //! Items spread over numbered cells by a counting sort, stored compressed: the cells' items
-//! side by side in one list, with each cell's start (CSR). The triangle grids of the garment
-//! transfer and of the inside test both bin this way. A leaf: it uses nothing of the crate.
+//! side by side in one list, with each cell's start (CSR). The inside test bins its points
+//! into columns this way. A leaf: it uses nothing of the crate.
 
 /// The items of each cell.
 #[derive(Debug, Clone, Default)]

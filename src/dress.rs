@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::BodyMesh;
-use crate::check::{Enclosure, InsideReport};
+use crate::check::{points_inside_by_parity, InsideReport};
 use crate::error::Result;
 use crate::export::{self, SkinnedMesh};
 use crate::skin::garment::{self, BodySurface};
@@ -99,14 +99,11 @@ pub fn dress(
 ) -> (Vec<SkinnedMesh>, Vec<GarmentReport>) {
     let mut meshes = Vec::with_capacity(garments.len());
     let mut reports = Vec::with_capacity(garments.len());
-    // The body at each pose, once for every garment.
-    let posed: Vec<Vec<Vec3>> =
-        if garments.is_empty() { Vec::new() } else { poses.iter().map(|s| posed_body(body, s)).collect() };
     for g in garments {
         let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
-        let reweighted = keep_outside(&scene, &mut weights, body, poses, &posed);
-        let under_own_skin_worst = under_own_skin(&scene, &weights, body, poses, &posed);
+        let reweighted = keep_outside(&scene, &mut weights, body, poses);
+        let under_own_skin_worst = under_own_skin(&scene, &weights, body, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
         reports.push(GarmentReport {
@@ -143,22 +140,18 @@ pub fn keep_outside(
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
     poses: &[Vec<Mat4>],
-    posed: &[Vec<Vec3>],
 ) -> usize {
-    let rest = Enclosure::new(body.positions, body.triangles);
-    let outside_at_rest: Vec<bool> = positions.par_iter().map(|p| !rest.contains(*p)).collect();
+    let outside_at_rest: Vec<bool> =
+        points_inside_by_parity(body.positions, body.triangles, positions).iter().map(|inside| !inside).collect();
     // First the vertices some pose pushes in with their own weights.
+    let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
-    for (skinning, body_at) in poses.iter().zip(posed) {
-        let inside = Enclosure::new(body_at, body.triangles);
-        let now: Vec<bool> = positions
-            .par_iter()
-            .zip(&weights.influences)
-            .zip(&outside_at_rest)
-            .map(|((p, inf), out)| *out && inside.contains(inf.skin_point(*p, skinning)))
-            .collect();
-        for (p, n) in pushed.iter_mut().zip(now) {
-            *p |= n;
+    for skinning in poses {
+        let moved: Vec<Vec3> =
+            watched.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
+        let inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved);
+        for (&v, inside) in watched.iter().zip(inside) {
+            pushed[v] |= inside;
         }
     }
     // Then, for those only, the weights they may take instead, at every pose.
@@ -178,13 +171,18 @@ pub fn keep_outside(
         return 0;
     }
     let mut counts: Vec<Vec<usize>> = options.iter().map(|o| vec![0; o.1.len()]).collect();
-    for (skinning, body_at) in poses.iter().zip(posed) {
-        let inside = Enclosure::new(body_at, body.triangles);
-        counts.par_iter_mut().zip(&options).for_each(|(count, (v, opts))| {
-            for (c, inf) in count.iter_mut().zip(opts) {
-                *c += usize::from(inside.contains(inf.skin_point(positions[*v], skinning)));
+    for skinning in poses {
+        // Every option of every vertex in one test.
+        let moved: Vec<Vec3> = options
+            .par_iter()
+            .flat_map_iter(|(v, opts)| opts.iter().map(|inf| inf.skin_point(positions[*v], skinning)))
+            .collect();
+        let mut inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved).into_iter();
+        for count in &mut counts {
+            for (c, inside) in count.iter_mut().zip(inside.by_ref()) {
+                *c += usize::from(inside);
             }
-        });
+        }
     }
     let mut changed = 0;
     for ((v, opts), count) in options.iter().zip(&counts) {
@@ -213,18 +211,25 @@ fn under_own_skin(
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
     poses: &[Vec<Mat4>],
-    posed: &[Vec<Vec3>],
 ) -> f32 {
-    let corners = |at: &[Vec3], c: &garment::Closest| body.triangles[c.triangle as usize].map(|v| at[v as usize]);
+    let corners = |c: &garment::Closest, pose: Option<&[Mat4]>| {
+        body.triangles[c.triangle as usize].map(|v| {
+            let p = body.positions[v as usize];
+            pose.map_or(p, |s| body.influences[v as usize].skin_point(p, s))
+        })
+    };
     let watched: Vec<(usize, garment::Closest)> = (0..positions.len())
         .filter_map(|v| Some((v, weights.closest[v].filter(|_| weights.matched[v])?)))
-        .filter(|(v, c)| side(positions[*v], c, corners(body.positions, c)) > 0.0)
+        .filter(|(v, c)| side(positions[*v], c, corners(c, None)) > 0.0)
         .collect();
     let mut worst = 0.0f32;
-    for (skinning, at) in poses.iter().zip(posed) {
+    for skinning in poses {
         let under = watched
             .par_iter()
-            .filter(|(v, c)| side(weights.influences[*v].skin_point(positions[*v], skinning), c, corners(at, c)) < 0.0)
+            .filter(|(v, c)| {
+                let moved = weights.influences[*v].skin_point(positions[*v], skinning);
+                side(moved, c, corners(c, Some(skinning))) < 0.0
+            })
             .count();
         worst = worst.max(under as f32 / watched.len().max(1) as f32);
     }

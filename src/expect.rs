@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::bvh::pose::{self, Transform};
 use crate::bvh::Bvh;
-use crate::check::{self, Enclosure, FileReport, InsideReport, StrainReport};
+use crate::check::{self, FileReport, InsideReport, StrainReport};
 use crate::error::{Error, Mismatch, Result};
 use crate::export::SkinnedMesh;
 use crate::fit::Fit;
@@ -270,13 +270,26 @@ fn joints_outside(model: &check::Model, body: &[Vec3], surface: &[[u32; 3]], tim
 /// Each garment's share inside the body posed at `time` (the body first in `posed`), kept
 /// where it is the worst so far.
 fn worst_inside(inside: &mut [InsideReport], posed: &[Vec<Vec3>], body_surface: &[[u32; 3]], time: f32) {
-    let enclosure = Enclosure::new(&posed[0], body_surface);
-    for (report, garment) in inside.iter_mut().zip(&posed[1..]) {
-        let share = enclosure.share_inside(garment);
+    let garments: Vec<&[Vec3]> = posed[1..].iter().map(Vec::as_slice).collect();
+    for (report, share) in inside.iter_mut().zip(shares_inside(&posed[0], body_surface, &garments)) {
         if share > report.worst {
             (report.worst, report.worst_time_secs) = (share, time);
         }
     }
+}
+
+/// Each garment's share of vertices inside the body (`body` its vertices, `surface` its
+/// closed surface), all garments in one pass over the body's triangles.
+fn shares_inside(body: &[Vec3], surface: &[[u32; 3]], garments: &[&[Vec3]]) -> Vec<f32> {
+    if garments.is_empty() {
+        return Vec::new();
+    }
+    let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
+    let mut inside = check::points_inside_by_parity(body, surface, &points).into_iter();
+    garments
+        .iter()
+        .map(|g| inside.by_ref().take(g.len()).filter(|i| *i).count() as f32 / g.len().max(1) as f32)
+        .collect()
 }
 
 /// Reads the written file with the reference skinner and compares every skinned mesh, at
@@ -304,15 +317,10 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
     let mut outside =
         OutsideReport { at_rest: joints_outside(&model, stored[0], body_surface, None), frames: Vec::new() };
     let dressed = stored.len() > 1;
-    let rest_enclosure = dressed.then(|| Enclosure::new(stored[0], body_surface));
-    let mut inside: Vec<InsideReport> = match &rest_enclosure {
-        Some(e) => stored[1..]
-            .iter()
-            .map(|g| e.share_inside(g))
-            .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
-            .collect(),
-        None => Vec::new(),
-    };
+    let mut inside: Vec<InsideReport> = shares_inside(stored[0], body_surface, &stored[1..])
+        .into_iter()
+        .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
+        .collect();
     let mut frames: Vec<usize> = plan.compared.iter().chain(&plan.measured).copied().collect();
     frames.sort_unstable();
     frames.dedup();

@@ -24,7 +24,7 @@
 
 /// Animation channels baked from the BVH onto the coincided skeleton.
 pub mod bake;
-/// Counting-sort bins (CSR), for the triangle grids.
+/// Counting-sort bins (CSR), for the inside test's columns of points.
 pub mod bins;
 /// The body: OBJ intake, pieces, orientation, slicing and measurement.
 pub mod body;

@@ -1,9 +1,12 @@
-//! Which points lie inside a closed surface: the parity of a ray's crossings along z, cast
-//! both forward and back through a grid of columns over the surface's triangles. A point
-//! counts as inside only when both rays say so, so a hole in the surface in front of or
-//! behind a point does not make it inside. The rays run front to back because a standing
-//! body is shallow that way: a column along y would hold every wall triangle of a leg from
-//! hip to ankle.
+//! Which points lie inside a closed surface: the crossings of a ray along z from each point,
+//! cast both forward and back. By parity, a point counts as inside only when both rays say
+//! so, so a hole in the surface in front of or behind a point does not make it inside. The
+//! rays run front to back because a standing body is shallow that way.
+//!
+//! The points are binned into a grid of columns over their footprint on the x-y plane and
+//! the surface's triangles are passed over once, each meeting the points of the columns it
+//! covers: no grid over the surface is built, so testing a garment against a million-vertex
+//! body posed at a frame costs one pass over the body's triangles.
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -15,118 +18,35 @@ use crate::bins::Bins;
 /// an edge of a regular mesh does not count one crossing twice.
 const RAY_OFFSET: Vec2 = Vec2::new(1.234_567e-6, 2.345_678e-6);
 
-/// A closed surface's triangles binned into vertical columns.
-pub struct Enclosure<'a> {
-    positions: &'a [Vec3],
-    triangles: &'a [[u32; 3]],
-    origin: Vec2,
-    cell: f32,
-    dims: [usize; 2],
-    columns: Bins,
-}
-
-impl<'a> Enclosure<'a> {
-    /// Bins `triangles` (indices into `positions`) by their footprint on the x-y plane.
-    pub fn new(positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Self {
-        let xy = |v: u32| Vec2::new(positions[v as usize].x, positions[v as usize].y);
-        let (lo, hi) = triangles
-            .iter()
-            .flatten()
-            .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), &v| {
-                (lo.min(xy(v)), hi.max(xy(v)))
-            });
-        let (lo, hi) = if lo.x <= hi.x { (lo, hi) } else { (Vec2::ZERO, Vec2::ZERO) };
-        let extent = (hi - lo).max(Vec2::splat(1e-6));
-        // About a hundred triangles per column's worth of floor at most, and 2^22 columns.
-        let cell = (extent.x * extent.y / (triangles.len().max(1) as f32 / 8.0))
-            .sqrt()
-            .max((extent.x * extent.y / (1 << 22) as f32).sqrt());
-        let cell = cell.max(1e-6);
-        let dims = [(extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1];
-        let coords = |p: Vec2| {
-            let q = (p - lo) / cell;
-            [(q.x.max(0.0) as usize).min(dims[0] - 1), (q.y.max(0.0) as usize).min(dims[1] - 1)]
-        };
-        let ranges: Vec<([usize; 2], [usize; 2])> = triangles
-            .par_iter()
-            .map(|t| {
-                let [a, b, c] = t.map(xy);
-                (coords(a.min(b).min(c)), coords(a.max(b).max(c)))
-            })
-            .collect();
-        let columns = Bins::new(dims[0] * dims[1], |f| {
-            for (t, (l, h)) in ranges.iter().enumerate() {
-                for z in l[1]..=h[1] {
-                    for x in l[0]..=h[0] {
-                        f(t as u32, z * dims[0] + x);
-                    }
-                }
-            }
-        });
-        Enclosure { positions, triangles, origin: lo, cell, dims, columns }
-    }
-
-    /// Whether `p` is inside: an odd number of crossings both in front of it and behind it.
-    pub fn contains(&self, p: Vec3) -> bool {
-        let q = Vec2::new(p.x, p.y) + RAY_OFFSET;
-        let c = (q - self.origin) / self.cell;
-        if c.x < 0.0 || c.y < 0.0 || c.x >= self.dims[0] as f32 || c.y >= self.dims[1] as f32 {
-            return false;
-        }
-        let i = c.y as usize * self.dims[0] + c.x as usize;
-        let (mut above, mut below) = (0u32, 0u32);
-        for &t in self.columns.cell(i) {
-            let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
-            if let Some(z) = crossing(q, a, b, c) {
-                if z > p.z {
-                    above += 1;
-                } else {
-                    below += 1;
-                }
-            }
-        }
-        above % 2 == 1 && below % 2 == 1
-    }
-
-    /// The share of `points` inside.
-    pub fn share_inside(&self, points: &[Vec3]) -> f32 {
-        let inside = points.par_iter().filter(|p| self.contains(**p)).count();
-        inside as f32 / points.len().max(1) as f32
-    }
-}
-
-/// Whether each of a few `points` is inside the closed surface of `triangles` (counter-
-/// clockwise from outside), by the rule of [`Enclosure::contains`] or, where the surface
-/// overlaps itself, by the winding number; in one pass over the triangles and no grid: for
-/// the skeleton's joints at a frame, where building a grid over a large scan costs far more
-/// than the handful of rays.
-pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<bool> {
-    // The rays sorted along x, so each triangle meets only those over its footprint.
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    let ray = |i: usize| Vec2::new(points[i].x, points[i].y) + RAY_OFFSET;
-    order.sort_by(|&a, &b| ray(a).x.total_cmp(&ray(b).x));
-    let xs: Vec<f32> = order.iter().map(|&i| ray(i).x).collect();
-    let counts = triangles
-        .par_chunks(4096)
+/// The crossings of the surface of `triangles` (indices into `positions`, counter-clockwise
+/// seen from outside) by the rays from each of `points` along +z and along -z.
+pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<Crossings> {
+    let rays: Vec<Vec2> = points.iter().map(|p| Vec2::new(p.x, p.y) + RAY_OFFSET).collect();
+    let Some(grid) = Columns::over(&rays) else { return vec![Crossings::default(); points.len()] };
+    // A few runs of triangles per thread, each counting into its own crossings.
+    let run = triangles.len().div_ceil(2 * rayon::current_num_threads()).max(1 << 12);
+    triangles
+        .par_chunks(run)
         .map(|chunk| {
             let mut counts = vec![Crossings::default(); points.len()];
             for t in chunk {
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
-                let first = xs.partition_point(|x| *x < lo.x);
-                for (k, &i) in order.iter().enumerate().skip(first) {
-                    if xs[k] > hi.x {
-                        break;
-                    }
-                    let q = ray(i);
-                    if q.y < lo.y || q.y > hi.y {
-                        continue;
-                    }
-                    if let Some(z) = crossing(q, a, b, c) {
-                        // Facing +z (counter-clockwise seen from above): the surface is left
-                        // going up the ray.
-                        let facing = (b - a).cross(c - a).z.signum() as i32;
-                        counts[i].add(z > points[i].z, facing);
+                let Some((first, last)) = grid.cells(Vec2::new(lo.x, lo.y), Vec2::new(hi.x, hi.y)) else { continue };
+                // Facing +z (counter-clockwise seen from above): the surface is left going up
+                // the ray.
+                let facing = (b - a).cross(c - a).z.signum() as i32;
+                for y in first[1]..=last[1] {
+                    for x in first[0]..=last[0] {
+                        for &i in grid.bins.cell(y * grid.dims[0] + x) {
+                            let q = rays[i as usize];
+                            if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
+                                continue;
+                            }
+                            if let Some(z) = crossing(q, a, b, c) {
+                                counts[i as usize].add(z > points[i as usize].z, facing);
+                            }
+                        }
                     }
                 }
             }
@@ -140,13 +60,70 @@ pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]
                 }
                 x
             },
-        );
-    counts.iter().map(Crossings::inside).collect()
+        )
+}
+
+/// Whether each of `points` is inside the closed surface of `triangles` by
+/// [`Crossings::inside`]: by parity, or by the winding number where the surface overlaps
+/// itself (the skeleton's joints in a posed body).
+pub fn points_inside(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<bool> {
+    crossings(positions, triangles, points).iter().map(Crossings::inside).collect()
+}
+
+/// Whether each of `points` is inside by parity alone ([`Crossings::inside_by_parity`]).
+pub fn points_inside_by_parity(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<bool> {
+    crossings(positions, triangles, points).iter().map(Crossings::inside_by_parity).collect()
+}
+
+/// The points binned into columns over their footprint, about two to a column.
+struct Columns {
+    origin: Vec2,
+    cell: f32,
+    dims: [usize; 2],
+    bins: Bins,
+}
+
+impl Columns {
+    /// `None` for no points.
+    fn over(rays: &[Vec2]) -> Option<Columns> {
+        let (lo, hi) = rays
+            .iter()
+            .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), r| (lo.min(*r), hi.max(*r)));
+        if !(lo.x <= hi.x && lo.y <= hi.y) {
+            return None;
+        }
+        let extent = (hi - lo).max(Vec2::splat(1e-6));
+        // About two points a column, and at most 2^22 columns.
+        let cell = (extent.x * extent.y / (rays.len() as f32 / 2.0).max(1.0))
+            .sqrt()
+            .max((extent.x * extent.y / (1 << 22) as f32).sqrt())
+            .max(1e-6);
+        let dims = [(extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1];
+        let mut grid = Columns { origin: lo, cell, dims, bins: Bins::default() };
+        let at = |r: Vec2| {
+            let c = ((r - lo) / cell).as_uvec2();
+            (c.y as usize).min(dims[1] - 1) * dims[0] + (c.x as usize).min(dims[0] - 1)
+        };
+        grid.bins = Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
+        Some(grid)
+    }
+
+    /// The first and last column (x, y) a footprint from `lo` to `hi` covers; `None` when it
+    /// misses the grid.
+    fn cells(&self, lo: Vec2, hi: Vec2) -> Option<([usize; 2], [usize; 2])> {
+        let (a, b) = ((lo - self.origin) / self.cell, (hi - self.origin) / self.cell);
+        let top = Vec2::new(self.dims[0] as f32, self.dims[1] as f32);
+        if b.x < 0.0 || b.y < 0.0 || a.x >= top.x || a.y >= top.y || !(a.x <= b.x && a.y <= b.y) {
+            return None;
+        }
+        let clamp = |v: f32, k: usize| (v.max(0.0) as usize).min(self.dims[k] - 1);
+        Some(([clamp(a.x, 0), clamp(a.y, 1)], [clamp(b.x, 0), clamp(b.y, 1)]))
+    }
 }
 
 /// The crossings of the two rays from a point, along +z and along -z.
 #[derive(Debug, Clone, Copy, Default)]
-struct Crossings {
+pub struct Crossings {
     above: u32,
     below: u32,
     /// The winding numbers: crossings of triangles facing along the ray less those facing
@@ -171,11 +148,15 @@ impl Crossings {
         self.winding_below += other.winding_below;
     }
 
-    /// Inside by parity both ways (as [`Enclosure::contains`]), or, where a posed body
-    /// overlaps itself (two shells over the point make the parity even), by a winding number
-    /// of at least one both ways.
-    fn inside(&self) -> bool {
-        (self.above % 2 == 1 && self.below % 2 == 1) || (self.winding_above >= 1 && self.winding_below >= 1)
+    /// Inside by an odd number of crossings both in front of the point and behind it.
+    pub fn inside_by_parity(&self) -> bool {
+        self.above % 2 == 1 && self.below % 2 == 1
+    }
+
+    /// Inside by parity, or, where a posed body overlaps itself (two shells over the point
+    /// make the parity even), by a winding number of at least one both ways.
+    pub fn inside(&self) -> bool {
+        self.inside_by_parity() || (self.winding_above >= 1 && self.winding_below >= 1)
     }
 }
 
@@ -223,15 +204,28 @@ mod tests {
     }
 
     #[test]
-    fn the_batch_test_agrees_with_the_grid() {
+    fn the_columns_find_every_crossing_a_full_pass_finds() {
         let (positions, triangles) = cube();
-        let enclosure = Enclosure::new(&positions, &triangles);
-        let points: Vec<Vec3> =
-            (0..50).map(|i| Vec3::new(0.05 * i as f32 - 0.3, 0.5 - 0.013 * i as f32, 0.02 * i as f32 - 0.4)).collect();
-        let batch = points_inside(&positions, &triangles, &points);
-        for (p, inside) in points.iter().zip(batch) {
-            assert_eq!(inside, enclosure.contains(*p), "{p}");
+        // Points in and around the cube, several to a column and some on its faces' lines.
+        let points: Vec<Vec3> = (0..400)
+            .map(|i| Vec3::new(0.013 * (i % 97) as f32 - 0.2, 0.5 - 0.0037 * i as f32, 0.02 * (i % 70) as f32 - 0.4))
+            .chain([Vec3::new(0.5, 0.0, 0.5), Vec3::new(0.0, 0.5, 0.5), Vec3::splat(0.5)])
+            .collect();
+        let got = crossings(&positions, &triangles, &points);
+        for (p, c) in points.iter().zip(&got) {
+            let q = Vec2::new(p.x, p.y) + RAY_OFFSET;
+            let zs: Vec<f32> = triangles
+                .iter()
+                .filter_map(|t| {
+                    let [a, b, c] = t.map(|v| positions[v as usize]);
+                    crossing(q, a, b, c)
+                })
+                .collect();
+            let above = zs.iter().filter(|z| **z > p.z).count() as u32;
+            assert_eq!((c.above, c.below), (above, zs.len() as u32 - above), "{p}");
         }
+        assert!(got.iter().any(Crossings::inside_by_parity) && !got.iter().all(Crossings::inside_by_parity));
+        assert!(crossings(&positions, &triangles, &[]).is_empty());
     }
 
     #[test]
@@ -254,14 +248,11 @@ mod tests {
     #[test]
     fn points_in_a_cube_are_inside_and_points_beside_it_are_not() {
         let (p, t) = cube();
-        let e = Enclosure::new(&p, &t);
-        assert!(e.contains(Vec3::splat(0.5)));
         // Through the cube's vertices and edges, where the rays meet several triangles.
-        assert!(e.contains(Vec3::new(0.5, 0.2, 0.5)) && e.contains(Vec3::new(0.999, 0.5, 0.001)));
-        for out in [Vec3::new(0.5, 0.5, 1.5), Vec3::new(0.5, 0.5, -0.5), Vec3::new(1.5, 0.5, 0.5)] {
-            assert!(!e.contains(out), "{out}");
-        }
-        assert_eq!(e.share_inside(&[Vec3::splat(0.5), Vec3::splat(2.0)]), 0.5);
+        let inside = [Vec3::splat(0.5), Vec3::new(0.5, 0.2, 0.5), Vec3::new(0.999, 0.5, 0.001)];
+        let outside = [Vec3::new(0.5, 0.5, 1.5), Vec3::new(0.5, 0.5, -0.5), Vec3::new(1.5, 0.5, 0.5)];
+        let points: Vec<Vec3> = inside.iter().chain(&outside).copied().collect();
+        assert_eq!(points_inside_by_parity(&p, &t, &points), [true, true, true, false, false, false]);
     }
 
     #[test]
@@ -269,6 +260,6 @@ mod tests {
         let (p, mut t) = cube();
         // Without the front face, the ray forward crosses nothing.
         t.retain(|tri| !tri.iter().all(|&v| p[v as usize].z == 1.0));
-        assert!(!Enclosure::new(&p, &t).contains(Vec3::splat(0.5)));
+        assert_eq!(points_inside_by_parity(&p, &t, &[Vec3::splat(0.5)]), [false]);
     }
 }

@@ -18,7 +18,7 @@ pub mod inside;
 mod load;
 pub mod strain;
 
-pub use inside::{points_inside, Enclosure, InsideReport};
+pub use inside::{points_inside, points_inside_by_parity, InsideReport};
 pub use strain::{StrainMeter, StrainReport};
 
 /// Largest distance allowed between a vertex skinned in the bind pose and the vertex as

@@ -1,0 +1,264 @@
+//! The closest point of a triangle mesh to a query point: a bounding volume hierarchy over
+//! the triangles (each node's box holds its triangles; split at the median of their
+//! centres along the longest side), searched nearest box first and pruned by the best
+//! distance so far. A garment vertex 1.5 cm off a million-triangle body then meets a few
+//! dozen boxes and a handful of triangles.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Triangles per leaf, at most.
+const LEAF: usize = 4;
+
+/// Below this many triangles a subtree is built on one thread.
+const PARALLEL_MIN: usize = 1 << 15;
+
+/// A point on the mesh: its triangle, barycentric coordinates and distance.
+#[derive(Debug, Clone, Copy)]
+pub struct Closest {
+    /// Index into the mesh's triangles.
+    pub triangle: u32,
+    /// Barycentric coordinates on it.
+    pub bary: Vec3,
+    /// The closest point.
+    pub point: Vec3,
+    /// Distance to it.
+    pub distance: f32,
+}
+
+/// A node: a leaf holds `count` triangles from `first` in the tree's order; an inner node
+/// (`count` 0) has its first child right after it and its second `first` nodes after it.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: Vec3,
+    hi: Vec3,
+    first: u32,
+    count: u32,
+}
+
+/// A mesh's triangles in a bounding volume hierarchy.
+pub struct TriangleTree<'a> {
+    positions: &'a [Vec3],
+    triangles: &'a [[u32; 3]],
+    nodes: Vec<Node>,
+    /// The triangles, leaf after leaf.
+    order: Vec<u32>,
+}
+
+impl<'a> TriangleTree<'a> {
+    /// The tree of `triangles` (indices into `positions`).
+    pub fn new(positions: &'a [Vec3], triangles: &'a [[u32; 3]]) -> Self {
+        Self::within(positions, triangles, Vec3::splat(f32::NEG_INFINITY), Vec3::splat(f32::INFINITY))
+    }
+
+    /// The tree of those of `triangles` whose box meets the box from `lo` to `hi`: every
+    /// triangle that has a point there. Its answers still number the triangles in
+    /// `triangles`.
+    pub fn within(positions: &'a [Vec3], triangles: &'a [[u32; 3]], lo: Vec3, hi: Vec3) -> Self {
+        let corners = |t: &[u32; 3]| t.map(|v| positions[v as usize]);
+        let mut items: Vec<(Vec3, u32)> = triangles
+            .par_iter()
+            .enumerate()
+            .filter_map(|(i, t)| {
+                let [a, b, c] = corners(t);
+                let meets = a.min(b).min(c).cmple(hi).all() && a.max(b).max(c).cmpge(lo).all();
+                meets.then(|| ((a + b + c) / 3.0, i as u32))
+            })
+            .collect();
+        let mut nodes = if items.is_empty() { Vec::new() } else { build(&mut items, 0) };
+        let order: Vec<u32> = items.into_iter().map(|(_, t)| t).collect();
+        // Boxes from the leaves up: every child comes after its parent.
+        for i in (0..nodes.len()).rev() {
+            let n = nodes[i];
+            let (lo, hi) = if n.count > 0 {
+                order[n.first as usize..(n.first + n.count) as usize]
+                    .iter()
+                    .flat_map(|&t| corners(&triangles[t as usize]))
+                    .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+                        (lo.min(p), hi.max(p))
+                    })
+            } else {
+                let (a, b) = (nodes[i + 1], nodes[i + n.first as usize]);
+                (a.lo.min(b.lo), a.hi.max(b.hi))
+            };
+            (nodes[i].lo, nodes[i].hi) = (lo, hi);
+        }
+        TriangleTree { positions, triangles, nodes, order }
+    }
+
+    /// The closest point of the mesh to `p` no farther than `limit` (which may be infinite),
+    /// if any; of points equally close, the first found.
+    pub fn closest(&self, p: Vec3, limit: f32) -> Option<Closest> {
+        let gap = |n: &Node| (n.lo - p).max(p - n.hi).max(Vec3::ZERO).length_squared();
+        let mut reach = limit * limit;
+        let mut best: Option<Closest> = None;
+        // The tree is balanced: its depth is below 32 for any u32 count of triangles.
+        let mut stack = [0u32; 64];
+        let mut depth = usize::from(!self.nodes.is_empty());
+        while depth > 0 {
+            depth -= 1;
+            let i = stack[depth] as usize;
+            let n = &self.nodes[i];
+            if gap(n) > reach {
+                continue;
+            }
+            if n.count > 0 {
+                for &t in &self.order[n.first as usize..(n.first + n.count) as usize] {
+                    let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+                    let (point, bary) = closest_on_triangle(p, a, b, c);
+                    let d = point.distance_squared(p);
+                    if d <= reach && best.is_none_or(|b| d < b.distance) {
+                        reach = d;
+                        best = Some(Closest { triangle: t, bary, point, distance: d });
+                    }
+                }
+                continue;
+            }
+            // The nearer child on top, to be searched first.
+            let (a, b) = (i + 1, i + n.first as usize);
+            let (near, far) = if gap(&self.nodes[a]) <= gap(&self.nodes[b]) { (a, b) } else { (b, a) };
+            stack[depth] = far as u32;
+            stack[depth + 1] = near as u32;
+            depth += 2;
+        }
+        best.map(|b| Closest { distance: b.distance.sqrt(), ..b })
+    }
+}
+
+/// The nodes of the subtree over `items` (centres and triangle numbers, reordered in place
+/// into the leaves' order), whose first item is the tree's `offset`-th.
+fn build(items: &mut [(Vec3, u32)], offset: u32) -> Vec<Node> {
+    if items.len() < PARALLEL_MIN {
+        let mut nodes = Vec::with_capacity(2 * items.len() / LEAF + 1);
+        build_into(&mut nodes, items, offset);
+        return nodes;
+    }
+    let mid = split(items);
+    let (left, right) = items.split_at_mut(mid);
+    let (l, r) = rayon::join(|| build(left, offset), || build(right, offset + mid as u32));
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node { lo: Vec3::ZERO, hi: Vec3::ZERO, first: 1 + l.len() as u32, count: 0 });
+    nodes.extend(l);
+    nodes.extend(r);
+    nodes
+}
+
+/// [`build`] on one thread, into `nodes`.
+fn build_into(nodes: &mut Vec<Node>, items: &mut [(Vec3, u32)], offset: u32) {
+    let at = nodes.len();
+    nodes.push(Node { lo: Vec3::ZERO, hi: Vec3::ZERO, first: offset, count: items.len() as u32 });
+    if items.len() <= LEAF {
+        return;
+    }
+    let mid = split(items);
+    let (left, right) = items.split_at_mut(mid);
+    build_into(nodes, left, offset);
+    nodes[at] = Node { first: (nodes.len() - at) as u32, count: 0, ..nodes[at] };
+    build_into(nodes, right, offset + mid as u32);
+}
+
+/// Orders `items` about the median of their centres along the longest side of the centres'
+/// box; returns the median's place.
+fn split(items: &mut [(Vec3, u32)]) -> usize {
+    let (lo, hi) =
+        items.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), (c, _)| {
+            (lo.min(*c), hi.max(*c))
+        });
+    let side = hi - lo;
+    let axis = if side.x >= side.y && side.x >= side.z {
+        0
+    } else if side.y >= side.z {
+        1
+    } else {
+        2
+    };
+    let mid = items.len() / 2;
+    items.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]).then(a.1.cmp(&b.1)));
+    mid
+}
+
+/// The point of triangle `abc` closest to `p`, and its barycentric coordinates (Ericson,
+/// "Real-Time Collision Detection", 5.1.5: by the Voronoi regions of the vertices, edges
+/// and face).
+pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Vec3) {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Vec3::X);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Vec3::Y);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + ab * v, Vec3::new(1.0 - v, v, 0.0));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Vec3::Z);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + ac * w, Vec3::new(1.0 - w, 0.0, w));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * w, Vec3::new(0.0, 1.0 - w, w));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (a + ab * v + ac * w, Vec3::new(1.0 - v - w, v, w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_closest_point_of_a_triangle_is_in_the_right_region() {
+        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let (p, w) = closest_on_triangle(Vec3::new(0.25, 0.25, 1.0), a, b, c);
+        assert!(p.distance(Vec3::new(0.25, 0.25, 0.0)) < 1e-6 && w.distance(Vec3::new(0.5, 0.25, 0.25)) < 1e-6);
+        let (p, w) = closest_on_triangle(Vec3::new(2.0, -1.0, 0.0), a, b, c);
+        assert_eq!((p, w), (b, Vec3::Y));
+        let (p, _) = closest_on_triangle(Vec3::new(1.0, 1.0, 0.0), a, b, c);
+        assert!(p.distance(Vec3::new(0.5, 0.5, 0.0)) < 1e-6);
+    }
+
+    #[test]
+    fn the_tree_finds_what_a_full_search_finds() {
+        // A zigzag strip of 200000 triangles (deep enough to be built on several threads),
+        // queried from points around it.
+        let positions: Vec<Vec3> = (0..200_002)
+            .map(|i| Vec3::new(i as f32 * 1e-5, (i % 2) as f32 * 0.01, ((i * 7) % 5) as f32 * 0.002))
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..200_000).map(|i| [i, i + 1, i + 2]).collect();
+        let tree = TriangleTree::new(&positions, &triangles);
+        for k in 0..50 {
+            let p = Vec3::new(k as f32 * 0.041, 0.013 * (k % 3) as f32, 0.004 * (k % 4) as f32 - 0.006);
+            let full = triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| positions[v as usize]);
+                    closest_on_triangle(p, a, b, c).0.distance(p)
+                })
+                .fold(f32::INFINITY, f32::min);
+            let got = tree.closest(p, f32::INFINITY).map(|c| c.distance);
+            assert!(got.is_some_and(|d| (d - full).abs() < 1e-6), "{k}: {got:?} vs {full}");
+            // Within a limit short of it, nothing.
+            assert!(tree.closest(p, 0.9 * full).is_none() || full == 0.0);
+        }
+        assert!(TriangleTree::new(&positions, &[]).closest(Vec3::ZERO, f32::INFINITY).is_none());
+        // A tree over the triangles near a point finds the same triangle, by its number.
+        let p = Vec3::new(1.0, 0.02, 0.0);
+        let (full, near) = (tree.closest(p, 0.1), TriangleTree::within(&positions, &triangles, p - 0.1, p + 0.1));
+        assert_eq!(full.map(|c| c.triangle), near.closest(p, 0.1).map(|c| c.triangle));
+        assert!(near.order.len() < triangles.len() / 2);
+    }
+}
