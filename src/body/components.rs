@@ -3,6 +3,8 @@
 
 use std::collections::HashMap;
 
+use rayon::prelude::*;
+
 use glam::Vec3;
 
 use super::BodyMesh;
@@ -57,11 +59,11 @@ pub fn find_components(mesh: &BodyMesh) -> Components {
     // first of its run.
     let mut order: Vec<([u32; 3], u32)> = mesh
         .positions
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, p)| ([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()], i as u32))
         .collect();
-    order.sort_unstable();
+    order.par_sort_unstable();
     let mut weld: Vec<u32> = (0..n as u32).collect();
     for pair in order.windows(2) {
         if pair[0].0 == pair[1].0 {
@@ -84,16 +86,19 @@ pub fn find_components(mesh: &BodyMesh) -> Components {
             used[v as usize] = true;
         }
     }
-    let mut root_piece: HashMap<u32, usize> = HashMap::new();
+    // Per union-find root, its piece.
+    let mut root_piece = vec![usize::MAX; n];
     let mut pieces: Vec<Piece> = Vec::new();
     let mut of_vertex = vec![u32::MAX; n];
     for v in 0..n {
         if !used[v] {
             continue;
         }
-        let root = find(&mut parent, weld[v]);
-        let next = pieces.len();
-        let k = *root_piece.entry(root).or_insert(next);
+        let root = find(&mut parent, weld[v]) as usize;
+        if root_piece[root] == usize::MAX {
+            root_piece[root] = pieces.len();
+        }
+        let k = root_piece[root];
         if k == pieces.len() {
             let p = mesh.positions[v];
             pieces.push(Piece { vertex_count: 0, triangle_count: 0, min: p, max: p, group: None });

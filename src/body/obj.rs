@@ -117,11 +117,12 @@ struct Chunker<R> {
     at: usize,
     faces: usize,
     group: String,
+    line: Vec<u8>,
 }
 
 impl<R: std::io::BufRead> Chunker<R> {
     fn new(inner: R) -> Self {
-        Chunker { inner, pending: Vec::new(), at: 0, faces: 0, group: String::new() }
+        Chunker { inner, pending: Vec::new(), at: 0, faces: 0, group: String::new(), line: Vec::new() }
     }
 }
 
@@ -130,8 +131,9 @@ impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
         if self.at >= self.pending.len() {
             self.pending.clear();
             self.at = 0;
-            let mut line = Vec::new();
-            if self.inner.read_until(b'\n', &mut line)? == 0 {
+            let line = &mut self.line;
+            line.clear();
+            if self.inner.read_until(b'\n', line)? == 0 {
                 return Ok(0);
             }
             let trimmed = line.trim_ascii_start();
@@ -145,13 +147,11 @@ impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
                 self.group = String::from_utf8_lossy(name).trim().to_owned();
                 self.faces = 0;
             }
-            self.pending.extend_from_slice(&line);
+            self.pending.extend_from_slice(line);
         }
         let rest = self.pending.get(self.at..).unwrap_or_default();
         let n = buf.len().min(rest.len());
-        for (to, from) in buf.iter_mut().zip(rest) {
-            *to = *from;
-        }
+        buf[..n].copy_from_slice(&rest[..n]);
         self.at += n;
         Ok(n)
     }

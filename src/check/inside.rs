@@ -33,9 +33,6 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
                 let Some((first, last)) = grid.cells(Vec2::new(lo.x, lo.y), Vec2::new(hi.x, hi.y)) else { continue };
-                // Facing +z (counter-clockwise seen from above): the surface is left going up
-                // the ray.
-                let facing = (b - a).cross(c - a).z.signum() as i32;
                 for y in first[1]..=last[1] {
                     for x in first[0]..=last[0] {
                         for &i in grid.bins.cell(y * grid.dims[0] + x) {
@@ -44,6 +41,9 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                                 continue;
                             }
                             if let Some(z) = crossing(q, a, b, c) {
+                                // Facing +z (counter-clockwise seen from above): the surface is
+                                // left going up the ray.
+                                let facing = (b - a).cross(c - a).z.signum() as i32;
                                 counts[i as usize].add(z > points[i as usize].z, facing);
                             }
                         }
@@ -77,8 +77,11 @@ pub fn points_inside_by_parity(positions: &[Vec3], triangles: &[[u32; 3]], point
 
 /// The points binned into columns over their footprint, about two to a column.
 struct Columns {
-    origin: Vec2,
-    cell: f32,
+    /// The points' box.
+    lo: Vec2,
+    hi: Vec2,
+    /// Columns per unit of length.
+    per_cell: f32,
     dims: [usize; 2],
     bins: Bins,
 }
@@ -99,7 +102,7 @@ impl Columns {
             .max((extent.x * extent.y / (1 << 22) as f32).sqrt())
             .max(1e-6);
         let dims = [(extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1];
-        let mut grid = Columns { origin: lo, cell, dims, bins: Bins::default() };
+        let mut grid = Columns { lo, hi, per_cell: 1.0 / cell, dims, bins: Bins::default() };
         let at = |r: Vec2| {
             let c = ((r - lo) / cell).as_uvec2();
             (c.y as usize).min(dims[1] - 1) * dims[0] + (c.x as usize).min(dims[0] - 1)
@@ -109,14 +112,13 @@ impl Columns {
     }
 
     /// The first and last column (x, y) a footprint from `lo` to `hi` covers; `None` when it
-    /// misses the grid.
+    /// misses the points' box (most triangles, when the points are few).
     fn cells(&self, lo: Vec2, hi: Vec2) -> Option<([usize; 2], [usize; 2])> {
-        let (a, b) = ((lo - self.origin) / self.cell, (hi - self.origin) / self.cell);
-        let top = Vec2::new(self.dims[0] as f32, self.dims[1] as f32);
-        if b.x < 0.0 || b.y < 0.0 || a.x >= top.x || a.y >= top.y || !(a.x <= b.x && a.y <= b.y) {
+        if hi.x < self.lo.x || hi.y < self.lo.y || lo.x > self.hi.x || lo.y > self.hi.y {
             return None;
         }
-        let clamp = |v: f32, k: usize| (v.max(0.0) as usize).min(self.dims[k] - 1);
+        let (a, b) = ((lo - self.lo) * self.per_cell, (hi - self.lo) * self.per_cell);
+        let clamp = |v: f32, k: usize| (v as i64).clamp(0, self.dims[k] as i64 - 1) as usize;
         Some(([clamp(a.x, 0), clamp(a.y, 1)], [clamp(b.x, 0), clamp(b.y, 1)]))
     }
 }
