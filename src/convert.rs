@@ -349,10 +349,11 @@ impl Conversion {
             .map(|g| {
                 let inside = g.inside.map_or(String::new(), |i| {
                     format!(
-                        ", {:.1}% inside the body at rest and {:.1}% at worst ({:.2} s)",
+                        ", {:.1}% inside the body at rest and {:.1}% at worst ({:.2} s; {:.1}% beyond the skin under it)",
                         100.0 * i.rest,
                         100.0 * i.worst,
-                        i.worst_time_secs
+                        i.worst_time_secs,
+                        100.0 * i.beyond_skin_worst
                     )
                 });
                 let strain = c

@@ -267,29 +267,64 @@ fn joints_outside(model: &check::Model, body: &[Vec3], surface: &[[u32; 3]], tim
         .collect()
 }
 
-/// Each garment's share inside the body posed at `time` (the body first in `posed`), kept
-/// where it is the worst so far.
-fn worst_inside(inside: &mut [InsideReport], posed: &[Vec<Vec3>], body_surface: &[[u32; 3]], time: f32) {
-    let garments: Vec<&[Vec3]> = posed[1..].iter().map(Vec::as_slice).collect();
-    for (report, share) in inside.iter_mut().zip(shares_inside(&posed[0], body_surface, &garments)) {
-        if share > report.worst {
-            (report.worst, report.worst_time_secs) = (share, time);
-        }
-    }
+/// The garments' vertices inside the body (`check::under`): for each garment the skin under
+/// its vertices, and how much lies inside at rest and at worst.
+struct GarmentsInside {
+    under: Vec<check::under::SkinUnder>,
+    reports: Vec<InsideReport>,
 }
 
-/// Each garment's share of vertices inside the body (`body` its vertices, `surface` its
-/// closed surface), all garments in one pass over the body's triangles.
-fn shares_inside(body: &[Vec3], surface: &[[u32; 3]], garments: &[&[Vec3]]) -> Vec<f32> {
-    if garments.is_empty() {
-        return Vec::new();
+impl GarmentsInside {
+    /// `stored[0]` the body as stored, the garments after it.
+    fn new(stored: &[&[Vec3]], surface: &[[u32; 3]]) -> GarmentsInside {
+        let under: Vec<_> = stored[1..].iter().map(|g| check::under::SkinUnder::new(stored[0], surface, g)).collect();
+        let mut inside = GarmentsInside { under, reports: Vec::new() };
+        inside.reports = inside
+            .shares(stored, surface)
+            .into_iter()
+            .map(|(all, beyond)| InsideReport::at_rest(all, beyond))
+            .collect();
+        inside
     }
-    let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
-    let mut inside = check::points_inside_by_parity(body, surface, &points).into_iter();
-    garments
-        .iter()
-        .map(|g| inside.by_ref().take(g.len()).filter(|i| *i).count() as f32 / g.len().max(1) as f32)
-        .collect()
+
+    /// Each garment's share inside the body posed as `posed` (the body first), all of it and
+    /// beyond the skin under it: every garment vertex and marker in one test.
+    fn shares<V: AsRef<[Vec3]>>(&self, posed: &[V], surface: &[[u32; 3]]) -> Vec<(f32, f32)> {
+        let body = posed[0].as_ref();
+        let markers: Vec<(Vec<usize>, Vec<Vec3>)> = self.under.iter().map(|u| u.posed(body, surface)).collect();
+        let points: Vec<Vec3> = posed[1..]
+            .iter()
+            .flat_map(|g| g.as_ref().iter().copied())
+            .chain(markers.iter().flat_map(|m| m.1.iter().copied()))
+            .collect();
+        let inside = check::points_inside_by_parity(body, surface, &points);
+        let (mut at, mut marker_at) = (0, posed[1..].iter().map(|g| g.as_ref().len()).sum::<usize>());
+        posed[1..]
+            .iter()
+            .zip(&markers)
+            .map(|(g, (which, _))| {
+                let n = g.as_ref().len();
+                let garment = &inside[at..at + n];
+                // Vertices over skin that another part of the body has come over.
+                let mut covered = vec![false; n];
+                for (&v, &m) in which.iter().zip(&inside[marker_at..marker_at + which.len()]) {
+                    covered[v] = m;
+                }
+                (at, marker_at) = (at + n, marker_at + which.len());
+                let all = garment.iter().filter(|i| **i).count();
+                let beyond = garment.iter().zip(&covered).filter(|(i, c)| **i && !**c).count();
+                let share = |k: usize| k as f32 / n.max(1) as f32;
+                (share(all), share(beyond))
+            })
+            .collect()
+    }
+
+    fn add(&mut self, posed: &[Vec<Vec3>], surface: &[[u32; 3]], time: f32) {
+        let shares = self.shares(posed, surface);
+        for (report, (all, beyond)) in self.reports.iter_mut().zip(shares) {
+            report.add(all, beyond, time);
+        }
+    }
 }
 
 /// Reads the written file with the reference skinner and compares every skinned mesh, at
@@ -317,10 +352,7 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
     let mut outside =
         OutsideReport { at_rest: joints_outside(&model, stored[0], body_surface, None), frames: Vec::new() };
     let dressed = stored.len() > 1;
-    let mut inside: Vec<InsideReport> = shares_inside(stored[0], body_surface, &stored[1..])
-        .into_iter()
-        .map(|rest| InsideReport { rest, worst: rest, worst_time_secs: 0.0 })
-        .collect();
+    let mut inside = GarmentsInside::new(&stored, body_surface);
     let mut frames: Vec<usize> = plan.compared.iter().chain(&plan.measured).copied().collect();
     frames.sort_unstable();
     frames.dedup();
@@ -332,7 +364,7 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
                 meter.add(got, time);
             }
             if dressed {
-                worst_inside(&mut inside, &theirs, body_surface, time);
+                inside.add(&theirs, body_surface, time);
             }
             let joints: Vec<String> = joints_outside(&model, &theirs[0], body_surface, Some(time))
                 .into_iter()
@@ -365,7 +397,7 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
         mesh_difference_mm: written.iter().zip(&worst).map(|(n, w)| ((*n).to_owned(), w * 1e3)).collect(),
         max_difference_mm: max * 1e3,
         strain: model.reports(&meters),
-        inside: written.iter().skip(1).map(|n| (*n).to_owned()).zip(inside).collect(),
+        inside: written.iter().skip(1).map(|n| (*n).to_owned()).zip(inside.reports).collect(),
         outside,
         animation_bytes: model.animation_bytes,
         tolerance_mm: plan.tolerance_m * 1e3,

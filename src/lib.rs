@@ -32,6 +32,8 @@ pub mod body;
 pub mod bvh;
 /// The reference skinner: an independent reader of written glTF files.
 pub mod check;
+/// The closest point of a triangle mesh: a bounding volume hierarchy.
+pub mod closest;
 /// The conversion: every stage, then the check.
 pub mod convert;
 pub mod dress;

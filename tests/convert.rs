@@ -398,9 +398,22 @@ fn all_frames_check_and_every_stage_is_reported() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A dressed conversion's garment figures: (name, inside at rest %, worst increase in
-/// percentage points, under its own skin at worst %, garment strain p99.9 over the body's).
-fn garment_rows(report: &serde_json::Value) -> Vec<(String, f64, f64, f64, f64)> {
+/// A garment's figures in a dressed conversion.
+struct GarmentRow {
+    name: String,
+    /// Inside the body at rest, %.
+    rest: f64,
+    /// The worst increase inside the body, percentage points.
+    increase: f64,
+    /// The worst increase of the share inside beyond the skin under it, points.
+    beyond_skin_increase: f64,
+    /// Under its own skin at worst, %.
+    under: f64,
+    /// Garment strain p99.9 over the body's.
+    ratio: f64,
+}
+
+fn garment_rows(report: &serde_json::Value) -> Vec<GarmentRow> {
     let strain = |name: &str| {
         report["check"]["strain"].as_array().unwrap().iter().find(|s| s[0] == name).unwrap()[1]["p999"]
             .as_f64()
@@ -418,18 +431,22 @@ fn garment_rows(report: &serde_json::Value) -> Vec<(String, f64, f64, f64, f64)>
                 g["vertices"].as_u64().unwrap(),
                 "{name}: every vertex is matched or filled"
             );
-            let (rest, worst) = (g["inside"]["rest"].as_f64().unwrap(), g["inside"]["worst"].as_f64().unwrap());
-            let ratio = strain(&name) / strain(&body);
-            (name, 100.0 * rest, 100.0 * (worst - rest), 100.0 * g["under_own_skin_worst"].as_f64().unwrap(), ratio)
+            let inside = |k: &str| 100.0 * g["inside"][k].as_f64().unwrap();
+            let (rest, increase) = (inside("rest"), inside("worst") - inside("rest"));
+            let beyond_skin_increase = inside("beyond_skin_worst") - inside("beyond_skin_rest");
+            // What leaves its skin is part of what is inside.
+            assert!(inside("beyond_skin_worst") <= inside("worst") && inside("beyond_skin_rest") <= rest, "{name}");
+            let (under, ratio) = (100.0 * g["under_own_skin_worst"].as_f64().unwrap(), strain(&name) / strain(&body));
+            GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio }
         })
         .collect()
 }
 
-fn print_garments(rows: &[(String, f64, f64, f64, f64)]) {
-    for (name, rest, increase, under, ratio) in rows {
+fn print_garments(rows: &[GarmentRow]) {
+    for GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio } in rows {
         println!(
-            "    {name:<40} inside {rest:.2}% at rest, +{increase:.2} points at worst; under its own skin {under:.2}%; \
-             strain p99.9 {ratio:.2} x the body's"
+            "    {name:<40} inside {rest:.2}% at rest, +{increase:.2} points at worst (+{beyond_skin_increase:.2} beyond \
+             the skin under it); under its own skin {under:.2}%; strain p99.9 {ratio:.2} x the body's"
         );
     }
 }
@@ -452,7 +469,7 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
     assert_eq!(names, ["mannequin", "trousers"]);
     let rows = garment_rows(&report);
     print_garments(&rows);
-    let (_, _, increase, _, ratio) = &rows[0];
+    let GarmentRow { increase, ratio, .. } = &rows[0];
     assert!(*increase <= 1.0, "the trousers go {increase:.2} points further into the body");
     assert!(*ratio <= 1.2, "the trousers stretch {ratio:.2} times as much as the body");
     // The garment has its own node and material, named after its file.
@@ -489,7 +506,7 @@ fn makehuman_dressed_with_every_corpus_motion() {
             print_row(&name, &row);
             let rows = garment_rows(&report);
             print_garments(&rows);
-            worst_under = rows.iter().map(|r| r.3).fold(worst_under, f64::max);
+            worst_under = rows.iter().map(|r| r.under).fold(worst_under, f64::max);
             std::fs::remove_file(&out).unwrap();
         }
     }

@@ -151,7 +151,9 @@ impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
         }
         let rest = self.pending.get(self.at..).unwrap_or_default();
         let n = buf.len().min(rest.len());
-        buf[..n].copy_from_slice(&rest[..n]);
+        if let (Some(to), Some(from)) = (buf.get_mut(..n), rest.get(..n)) {
+            to.copy_from_slice(from);
+        }
         self.at += n;
         Ok(n)
     }

@@ -175,7 +175,10 @@ fn crossing(q: Vec2, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
     (u >= 0.0 && v >= 0.0 && w >= 0.0).then_some(u * a.z + v * b.z + w * c.z)
 }
 
-/// How much of a garment lies inside the body, at rest and over the checked frames.
+/// How much of a garment lies inside the body, at rest and over the checked frames: all of
+/// it, and the part that has left the skin under it (`check::under`), which is what the
+/// garment's weights decide; the rest lies over skin that another part of the body has come
+/// over.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct InsideReport {
     /// Share of the garment's vertices inside the body at rest, 0 to 1.
@@ -184,12 +187,45 @@ pub struct InsideReport {
     pub worst: f32,
     /// The frame time of the largest share, seconds.
     pub worst_time_secs: f32,
+    /// Share of the vertices inside the body at rest whose skin is not under another part.
+    pub beyond_skin_rest: f32,
+    /// The largest such share at a checked frame.
+    pub beyond_skin_worst: f32,
+    /// Its frame time, seconds.
+    pub beyond_skin_worst_time_secs: f32,
 }
 
 impl InsideReport {
+    /// At rest: the shares inside, all and beyond the skin.
+    pub fn at_rest(all: f32, beyond_skin: f32) -> InsideReport {
+        InsideReport {
+            rest: all,
+            worst: all,
+            worst_time_secs: 0.0,
+            beyond_skin_rest: beyond_skin,
+            beyond_skin_worst: beyond_skin,
+            beyond_skin_worst_time_secs: 0.0,
+        }
+    }
+
+    /// Keeps the shares at `time` where they are the worst so far.
+    pub fn add(&mut self, all: f32, beyond_skin: f32, time: f32) {
+        if all > self.worst {
+            (self.worst, self.worst_time_secs) = (all, time);
+        }
+        if beyond_skin > self.beyond_skin_worst {
+            (self.beyond_skin_worst, self.beyond_skin_worst_time_secs) = (beyond_skin, time);
+        }
+    }
+
     /// The worst increase over the rest pose, percentage points.
     pub fn increase_points(&self) -> f32 {
         100.0 * (self.worst - self.rest).max(0.0)
+    }
+
+    /// The worst increase of the share beyond the skin, percentage points.
+    pub fn beyond_skin_increase_points(&self) -> f32 {
+        100.0 * (self.beyond_skin_worst - self.beyond_skin_rest).max(0.0)
     }
 }
 

@@ -17,6 +17,7 @@ use crate::error::{Error, Mismatch, Result};
 pub mod inside;
 mod load;
 pub mod strain;
+pub mod under;
 
 pub use inside::{points_inside, points_inside_by_parity, InsideReport};
 pub use strain::{StrainMeter, StrainReport};

@@ -13,9 +13,9 @@ use std::collections::VecDeque;
 use glam::Vec3;
 use rayon::prelude::*;
 
-pub use super::closest::Closest;
-use super::closest::TriangleTree;
 use super::Influences;
+pub use crate::closest::Closest;
+use crate::closest::TriangleTree;
 
 /// How far from the body a garment vertex may be and still be matched directly, as a
 /// fraction of stature (4%: about 7 cm on an adult, a loose trouser leg).

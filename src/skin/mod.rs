@@ -15,7 +15,6 @@ use crate::bvh::{Bvh, JointId};
 use crate::fit::Fit;
 
 pub mod chains;
-pub mod closest;
 pub mod garment;
 pub mod paper;
 pub mod smooth;

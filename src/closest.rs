@@ -2,7 +2,8 @@
 //! the triangles (each node's box holds its triangles; split at the median of their
 //! centres along the longest side), searched nearest box first and pruned by the best
 //! distance so far. A garment vertex 1.5 cm off a million-triangle body then meets a few
-//! dozen boxes and a handful of triangles.
+//! dozen boxes and a handful of triangles. A leaf: it uses nothing of the crate, so both the
+//! garment transfer and the check use it.
 
 use glam::Vec3;
 use rayon::prelude::*;
