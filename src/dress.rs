@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::BodyMesh;
+use crate::check::under::SkinUnder;
 use crate::check::{points_inside_by_parity, InsideReport};
 use crate::error::Result;
 use crate::export::{self, SkinnedMesh};
@@ -131,27 +132,30 @@ fn posed_body(body: &BodySurface<'_>, skinning: &[Mat4]) -> Vec<Vec3> {
 }
 
 /// Keeps a garment out of the body as far as its weights can: every vertex outside the body
-/// at rest that one of `poses` (skinning matrices per joint) pushes inside tries the
-/// weights of the skin under it instead (each corner of the body triangle it matched, and
-/// that triangle's dominant joint alone) and keeps whichever is inside at the fewest poses.
-/// Returns how many vertices changed.
+/// at rest that one of `poses` (skinning matrices per joint) pushes inside tries the weights
+/// of the skin under it instead (each corner of the body triangle it matched, and that
+/// triangle's dominant joint alone) and keeps whichever leaves its skin at the fewest poses
+/// (`check::under`: inside the body where riding its skin would not be, which its weights
+/// decide), then of those whichever is inside at the fewest (where another part of the body
+/// has come over its skin, no weights that follow the skin keep it out, but some may fare
+/// better than others). Returns how many vertices changed.
 pub fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
     poses: &[Vec<Mat4>],
 ) -> usize {
+    let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
         points_inside_by_parity(body.positions, body.triangles, positions).iter().map(|inside| !inside).collect();
-    // First the vertices some pose pushes in with their own weights.
+    // First the vertices some pose pushes inside with their own weights.
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
     for skinning in poses {
-        let moved: Vec<Vec3> =
-            watched.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
-        let inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved);
-        for (&v, inside) in watched.iter().zip(inside) {
-            pushed[v] |= inside;
+        let found =
+            inside_at(positions, body, &under, skinning, &watched, |v| std::slice::from_ref(&weights.influences[v]));
+        for (&v, found) in watched.iter().zip(found) {
+            pushed[v] |= found[0].0;
         }
     }
     // Then, for those only, the weights they may take instead, at every pose.
@@ -170,17 +174,17 @@ pub fn keep_outside(
     if options.is_empty() {
         return 0;
     }
-    let mut counts: Vec<Vec<usize>> = options.iter().map(|o| vec![0; o.1.len()]).collect();
+    let vertices: Vec<usize> = options.iter().map(|o| o.0).collect();
+    // Per option, the poses it leaves its skin at and the poses it is inside at.
+    let mut counts: Vec<Vec<(usize, usize)>> = options.iter().map(|o| vec![(0, 0); o.1.len()]).collect();
     for skinning in poses {
-        // Every option of every vertex in one test.
-        let moved: Vec<Vec3> = options
-            .par_iter()
-            .flat_map_iter(|(v, opts)| opts.iter().map(|inf| inf.skin_point(positions[*v], skinning)))
-            .collect();
-        let mut inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved).into_iter();
-        for count in &mut counts {
-            for (c, inside) in count.iter_mut().zip(inside.by_ref()) {
-                *c += usize::from(inside);
+        let found = inside_at(positions, body, &under, skinning, &vertices, |v| {
+            let k = vertices.partition_point(|&x| x < v);
+            options[k].1.as_slice()
+        });
+        for (count, found) in counts.iter_mut().zip(found) {
+            for (c, (inside, left)) in count.iter_mut().zip(found) {
+                *c = (c.0 + usize::from(left), c.1 + usize::from(inside));
             }
         }
     }
@@ -194,6 +198,44 @@ pub fn keep_outside(
         }
     }
     changed
+}
+
+/// For each of `vertices` (increasing) and each of the weights `options(v)` gives it,
+/// whether at the pose `skinning` it lies inside the body, and whether it does while riding
+/// its skin would not (it has left its skin): every point and marker in one inside test.
+fn inside_at<'o>(
+    positions: &[Vec3],
+    body: &BodySurface<'_>,
+    under: &SkinUnder,
+    skinning: &[Mat4],
+    vertices: &[usize],
+    options: impl Fn(usize) -> &'o [Influences] + Sync,
+) -> Vec<Vec<(bool, bool)>> {
+    let posed = posed_body(body, skinning);
+    let (marked, markers): (Vec<usize>, Vec<Vec3>) =
+        vertices.iter().filter_map(|&v| Some((v, under.at(v, &posed, body.triangles)?))).unzip();
+    let moved: Vec<Vec3> = vertices
+        .par_iter()
+        .flat_map_iter(|&v| options(v).iter().map(move |inf| inf.skin_point(positions[v], skinning)))
+        .collect();
+    let points: Vec<Vec3> = moved.iter().chain(&markers).copied().collect();
+    let inside = points_inside_by_parity(&posed, body.triangles, &points);
+    let (moved_inside, markers_inside) = inside.split_at(moved.len());
+    // Whether another part of the body has come over each vertex's skin.
+    let mut covered = vec![false; positions.len()];
+    for (&v, &m) in marked.iter().zip(markers_inside) {
+        covered[v] = m;
+    }
+    let mut at = 0;
+    vertices
+        .iter()
+        .map(|&v| {
+            let n = options(v).len();
+            let found = moved_inside[at..at + n].iter().map(|&i| (i, i && !covered[v])).collect();
+            at += n;
+            found
+        })
+        .collect()
 }
 
 /// Which side of the matched body triangle's plane (through the closest point) a garment

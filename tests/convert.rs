@@ -469,8 +469,9 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
     assert_eq!(names, ["mannequin", "trousers"]);
     let rows = garment_rows(&report);
     print_garments(&rows);
-    let GarmentRow { increase, ratio, .. } = &rows[0];
+    let GarmentRow { increase, beyond_skin_increase, ratio, .. } = &rows[0];
     assert!(*increase <= 1.0, "the trousers go {increase:.2} points further into the body");
+    assert!(*beyond_skin_increase <= *increase, "beyond the skin is part of inside");
     assert!(*ratio <= 1.2, "the trousers stretch {ratio:.2} times as much as the body");
     // The garment has its own node and material, named after its file.
     let json = bvh2gltf::check::read(&out).unwrap();
@@ -497,7 +498,7 @@ fn makehuman_dressed_with_every_corpus_motion() {
         ("shoes", vec!["--garment", s]),
         ("trousers and shoes", vec!["--garment", t, "--garment", s]),
     ];
-    let mut worst_under = 0.0f64;
+    let (mut worst_under, mut worst_beyond) = (0.0f64, 0.0f64);
     for motion in corpus_motions(&corpus) {
         for (outfit, args) in &outfits {
             let name = format!("hm08 in {outfit} + {}", motion.file_stem().unwrap().to_string_lossy());
@@ -507,10 +508,14 @@ fn makehuman_dressed_with_every_corpus_motion() {
             let rows = garment_rows(&report);
             print_garments(&rows);
             worst_under = rows.iter().map(|r| r.under).fold(worst_under, f64::max);
+            worst_beyond = rows.iter().map(|r| r.beyond_skin_increase).fold(worst_beyond, f64::max);
             std::fs::remove_file(&out).unwrap();
         }
     }
     println!("worst share of a garment under its own skin: {worst_under:.2}%");
     assert!(worst_under <= 5.0, "a garment passes under its own skin at {worst_under:.2}% of its vertices");
+    // Inside the body where riding its skin would not be: what the garment's weights decide.
+    println!("worst increase of a garment inside the body beyond the skin under it: {worst_beyond:.2} points");
+    assert!(worst_beyond <= 1.0, "a garment leaves its skin for the body's inside at {worst_beyond:.2} more points");
     std::fs::remove_dir_all(&dir).unwrap();
 }

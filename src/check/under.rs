@@ -1,18 +1,18 @@
 //! The skin under each garment vertex, followed through the motion: the closest point of the
 //! body's surface at rest, carried by the body's own deformation (its triangle posed, the
-//! same barycentric coordinates) and lifted off it along the posed triangle's normal, half
-//! way to where the garment vertex lay at rest.
+//! same barycentric coordinates) and lifted off it along the posed triangle's normal as far
+//! as the garment vertex lay off it at rest: where the vertex would be if it rode its skin.
 //!
 //! Such a marker stays outside its own skin whatever the motion, since it rides on it; it is
-//! inside the posed body only where another part of the body has come over that skin (an
+//! inside the posed body only where another part of the body has come over that place (an
 //! arm against the hip, one thigh into the other). A garment vertex inside the body whose
 //! marker is outside has left the skin it covers: that is what the garment's weights decide.
-//! A vertex inside the body over skin that another part has entered cannot be outside with
-//! any weights that follow that skin: linear blend skinning allows no better.
+//! A vertex whose marker is inside cannot be outside with any weights that follow its skin:
+//! linear blend skinning allows no better.
 
 use glam::Vec3;
 
-use crate::closest::TriangleTree;
+use crate::closest::{Closest, TriangleTree};
 
 /// How far from the body a garment vertex may be and still have skin under it, as a
 /// fraction of the body's height (as far as the garment transfer matches).
@@ -45,13 +45,26 @@ impl SkinUnder {
         let reach = REACH_FRACTION * (hi.y - lo.y).max(0.0);
         let (glo, ghi) = bounds(garment.iter().copied());
         let tree = TriangleTree::within(body, surface, glo - reach, ghi + reach);
+        let closest: Vec<Option<Closest>> = garment.iter().map(|&p| tree.closest(p, reach)).collect();
+        SkinUnder::from_closest(body, surface, garment, &closest)
+    }
+
+    /// The skin under each of `garment` from its closest point of `surface` (`None` for
+    /// none within reach), as [`SkinUnder::new`] finds them.
+    pub fn from_closest(
+        body: &[Vec3],
+        surface: &[[u32; 3]],
+        garment: &[Vec3],
+        closest: &[Option<Closest>],
+    ) -> SkinUnder {
         let markers = garment
             .iter()
-            .map(|&p| {
-                let c = tree.closest(p, reach)?;
+            .zip(closest)
+            .map(|(&p, c)| {
+                let c = c.as_ref()?;
                 let normal = face_normal(body, surface[c.triangle as usize]);
                 let side = if (p - c.point).dot(normal) < 0.0 { -1.0 } else { 1.0 };
-                Some(Marker { triangle: c.triangle, bary: c.bary, lift: side * (0.5 * c.distance).max(LEAST_LIFT_M) })
+                Some(Marker { triangle: c.triangle, bary: c.bary, lift: side * c.distance.max(LEAST_LIFT_M) })
             })
             .collect();
         SkinUnder { markers }
@@ -60,17 +73,15 @@ impl SkinUnder {
     /// The markers of the vertices that have skin under them, on the body posed at `posed`,
     /// with those vertices' numbers.
     pub fn posed(&self, posed: &[Vec3], surface: &[[u32; 3]]) -> (Vec<usize>, Vec<Vec3>) {
-        self.markers
-            .iter()
-            .enumerate()
-            .filter_map(|(v, m)| {
-                let m = m.as_ref()?;
-                let t = surface[m.triangle as usize];
-                let [a, b, c] = t.map(|k| posed[k as usize]);
-                let on = a * m.bary.x + b * m.bary.y + c * m.bary.z;
-                Some((v, on + face_normal(posed, t) * m.lift))
-            })
-            .unzip()
+        (0..self.markers.len()).filter_map(|v| Some((v, self.at(v, posed, surface)?))).unzip()
+    }
+
+    /// Vertex `v`'s marker on the body posed at `posed`, if it has skin under it.
+    pub fn at(&self, v: usize, posed: &[Vec3], surface: &[[u32; 3]]) -> Option<Vec3> {
+        let m = self.markers.get(v)?.as_ref()?;
+        let t = surface[m.triangle as usize];
+        let [a, b, c] = t.map(|k| posed[k as usize]);
+        Some(a * m.bary.x + b * m.bary.y + c * m.bary.z + face_normal(posed, t) * m.lift)
     }
 }
 
@@ -95,19 +106,19 @@ mod tests {
     use glam::Quat;
 
     #[test]
-    fn a_marker_rides_half_way_out_on_its_skin() {
+    fn a_marker_rides_its_skin_as_far_out_as_the_cloth() {
         // A square of skin facing +z, 1 m tall, and a cloth point 2 cm over it; another 1 m off.
         let body = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
         let surface = [[0, 1, 2], [0, 2, 3]];
         let under = SkinUnder::new(&body, &surface, &[Vec3::new(0.25, 0.5, 0.02), Vec3::new(0.5, 0.5, 1.0)]);
         let (which, at) = under.posed(&body, &surface);
         assert_eq!(which, vec![0]);
-        assert!(at[0].distance(Vec3::new(0.25, 0.5, 0.01)) < 1e-6, "{}", at[0]);
+        assert!(at[0].distance(Vec3::new(0.25, 0.5, 0.02)) < 1e-6, "{}", at[0]);
         // The skin turned a quarter about y and moved: the marker turns and moves with it.
         let turn = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
         let posed: Vec<Vec3> = body.iter().map(|p| turn * *p + Vec3::splat(3.0)).collect();
         let (_, at) = under.posed(&posed, &surface);
-        let expected = turn * Vec3::new(0.25, 0.5, 0.01) + Vec3::splat(3.0);
+        let expected = turn * Vec3::new(0.25, 0.5, 0.02) + Vec3::splat(3.0);
         assert!(at[0].distance(expected) < 1e-5, "{} vs {expected}", at[0]);
     }
 }
