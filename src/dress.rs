@@ -152,10 +152,11 @@ pub fn keep_outside(
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
     for skinning in poses {
-        let found =
-            inside_at(positions, body, &under, skinning, &watched, |v| std::slice::from_ref(&weights.influences[v]));
-        for (&v, found) in watched.iter().zip(found) {
-            pushed[v] |= found[0].0;
+        let moved: Vec<Vec3> =
+            watched.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
+        let inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved);
+        for (&v, inside) in watched.iter().zip(inside) {
+            pushed[v] |= inside;
         }
     }
     // Then, for those only, the weights they may take instead, at every pose.

@@ -11,6 +11,7 @@
 //! linear blend skinning allows no better.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::closest::{Closest, TriangleTree};
 
@@ -45,7 +46,7 @@ impl SkinUnder {
         let reach = REACH_FRACTION * (hi.y - lo.y).max(0.0);
         let (glo, ghi) = bounds(garment.iter().copied());
         let tree = TriangleTree::within(body, surface, glo - reach, ghi + reach);
-        let closest: Vec<Option<Closest>> = garment.iter().map(|&p| tree.closest(p, reach)).collect();
+        let closest: Vec<Option<Closest>> = garment.par_iter().map(|&p| tree.closest(p, reach)).collect();
         SkinUnder::from_closest(body, surface, garment, &closest)
     }
 
