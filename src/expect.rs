@@ -288,33 +288,46 @@ impl GarmentsInside {
     }
 
     /// Each garment's share inside the body posed as `posed` (the body first), all of it and
-    /// beyond the skin under it: every garment vertex and marker in one test.
+    /// beyond the skin under it: every garment's vertices in one inside test, then the
+    /// markers of those inside in another.
     fn shares<V: AsRef<[Vec3]>>(&self, posed: &[V], surface: &[[u32; 3]]) -> Vec<(f32, f32)> {
         let body = posed[0].as_ref();
-        let markers: Vec<(Vec<usize>, Vec<Vec3>)> = self.under.iter().map(|u| u.posed(body, surface)).collect();
-        let points: Vec<Vec3> = posed[1..]
-            .iter()
-            .flat_map(|g| g.as_ref().iter().copied())
-            .chain(markers.iter().flat_map(|m| m.1.iter().copied()))
-            .collect();
+        let garments: Vec<&[Vec3]> = posed[1..].iter().map(AsRef::as_ref).collect();
+        let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
         let inside = check::points_inside_by_parity(body, surface, &points);
-        let (mut at, mut marker_at) = (0, posed[1..].iter().map(|g| g.as_ref().len()).sum::<usize>());
-        posed[1..]
+        // The garment of each vertex inside whose skin has a marker, and the marker.
+        let mut at = 0;
+        let (which, markers): (Vec<usize>, Vec<Vec3>) = garments
             .iter()
-            .zip(&markers)
-            .map(|(g, (which, _))| {
-                let n = g.as_ref().len();
-                let garment = &inside[at..at + n];
-                // Vertices over skin that another part of the body has come over.
-                let mut covered = vec![false; n];
-                for (&v, &m) in which.iter().zip(&inside[marker_at..marker_at + which.len()]) {
-                    covered[v] = m;
-                }
-                (at, marker_at) = (at + n, marker_at + which.len());
-                let all = garment.iter().filter(|i| **i).count();
-                let beyond = garment.iter().zip(&covered).filter(|(i, c)| **i && !**c).count();
-                let share = |k: usize| k as f32 / n.max(1) as f32;
-                (share(all), share(beyond))
+            .enumerate()
+            .flat_map(|(k, g)| {
+                let first = at;
+                at += g.len();
+                let inside = &inside[first..first + g.len()];
+                (0..g.len())
+                    .filter(move |&v| inside[v])
+                    .filter_map(move |v| Some((k, self.under[k].at(v, body, surface)?)))
+            })
+            .unzip();
+        let covered = check::points_inside_by_parity(body, surface, &markers);
+        let mut beyond: Vec<usize> = vec![0; garments.len()];
+        let mut all: Vec<usize> = vec![0; garments.len()];
+        let mut at = 0;
+        for (k, g) in garments.iter().enumerate() {
+            all[k] = inside[at..at + g.len()].iter().filter(|i| **i).count();
+            beyond[k] = all[k];
+            at += g.len();
+        }
+        // Those over skin that another part of the body has come over are not beyond it.
+        for (&k, &c) in which.iter().zip(&covered) {
+            beyond[k] -= usize::from(c);
+        }
+        garments
+            .iter()
+            .enumerate()
+            .map(|(k, g)| {
+                let share = |n: usize| n as f32 / g.len().max(1) as f32;
+                (share(all[k]), share(beyond[k]))
             })
             .collect()
     }

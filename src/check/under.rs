@@ -71,12 +71,6 @@ impl SkinUnder {
         SkinUnder { markers }
     }
 
-    /// The markers of the vertices that have skin under them, on the body posed at `posed`,
-    /// with those vertices' numbers.
-    pub fn posed(&self, posed: &[Vec3], surface: &[[u32; 3]]) -> (Vec<usize>, Vec<Vec3>) {
-        (0..self.markers.len()).filter_map(|v| Some((v, self.at(v, posed, surface)?))).unzip()
-    }
-
     /// Vertex `v`'s marker on the body posed at `posed`, if it has skin under it.
     pub fn at(&self, v: usize, posed: &[Vec3], surface: &[[u32; 3]]) -> Option<Vec3> {
         let m = self.markers.get(v)?.as_ref()?;
@@ -112,14 +106,14 @@ mod tests {
         let body = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
         let surface = [[0, 1, 2], [0, 2, 3]];
         let under = SkinUnder::new(&body, &surface, &[Vec3::new(0.25, 0.5, 0.02), Vec3::new(0.5, 0.5, 1.0)]);
-        let (which, at) = under.posed(&body, &surface);
-        assert_eq!(which, vec![0]);
-        assert!(at[0].distance(Vec3::new(0.25, 0.5, 0.02)) < 1e-6, "{}", at[0]);
+        assert!(under.at(1, &body, &surface).is_none(), "the far point has no skin under it");
+        let at = under.at(0, &body, &surface).unwrap_or(Vec3::NAN);
+        assert!(at.distance(Vec3::new(0.25, 0.5, 0.02)) < 1e-6, "{at}");
         // The skin turned a quarter about y and moved: the marker turns and moves with it.
         let turn = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
         let posed: Vec<Vec3> = body.iter().map(|p| turn * *p + Vec3::splat(3.0)).collect();
-        let (_, at) = under.posed(&posed, &surface);
+        let at = under.at(0, &posed, &surface).unwrap_or(Vec3::NAN);
         let expected = turn * Vec3::new(0.25, 0.5, 0.02) + Vec3::splat(3.0);
-        assert!(at[0].distance(expected) < 1e-5, "{} vs {expected}", at[0]);
+        assert!(at.distance(expected) < 1e-5, "{at} vs {expected}");
     }
 }
