@@ -239,9 +239,8 @@ fn carry_out(solid: &Solid, table: &[[u32; 6]], mut weights: Vec<f32>, n: usize)
         next.sort_unstable();
         next.dedup();
         let first = (weights.len() / n) as u32;
-        let mut sum = vec![0.0f32; n];
-        for &i in &next {
-            sum.fill(0.0);
+        let mut layer = vec![0.0f32; next.len() * n];
+        layer.par_chunks_mut(n).zip(&next).for_each(|(sum, &i)| {
             let mut count = 0.0f32;
             for j in grid.face_neighbours(i) {
                 // Voxels of this layer are not in the field yet: only older ones count.
@@ -254,8 +253,9 @@ fn carry_out(solid: &Solid, table: &[[u32; 6]], mut weights: Vec<f32>, n: usize)
                     _ => {}
                 }
             }
-            weights.extend(sum.iter().map(|s| s / count));
-        }
+            sum.iter_mut().for_each(|s| *s /= count);
+        });
+        weights.extend(layer);
         for (k, &i) in next.iter().enumerate() {
             slot[i] = first + k as u32;
         }

@@ -285,8 +285,9 @@ fn trace(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], surface: &[Ato
             let inverse = 1.0 / grid.cell;
             for t in chunk {
                 let q = t.map(|k| (positions[k as usize] - grid.origin) * inverse);
+                let bounds = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
                 for (axis, found) in found.iter_mut().enumerate() {
-                    cross(grid.dims, q, axis, found);
+                    cross(grid.dims, q, bounds, axis, found);
                 }
                 for i in q
                     .iter()
@@ -310,19 +311,19 @@ fn trace(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], surface: &[Ato
 }
 
 /// Adds to `found` where the rays along `axis` cross the triangle `q` (in voxel units from
-/// the grid's origin), with the depth in voxel units.
-fn cross(dims: [usize; 3], q: [Vec3; 3], axis: usize, found: &mut Vec<(u32, f32)>) {
+/// the grid's origin; `(lo, hi)` its box), with the depth in voxel units.
+fn cross(dims: [usize; 3], q: [Vec3; 3], (lo, hi): (Vec3, Vec3), axis: usize, found: &mut Vec<(u32, f32)>) {
     let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
     let (nu, nv) = (dims[u], dims[v]);
     let offset = |a: usize| RAY_OFFSET[usize::from(a == v)];
-    let (lo, hi) = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
-    let first = |a: usize| ceil(lo[a] - offset(a)).max(0.0) as usize;
-    let last = |a: usize| floor(hi[a] - offset(a));
-    if last(u) < 0.0 || last(v) < 0.0 {
+    let (last_u, last_v) = (floor(hi[u] - offset(u)), floor(hi[v] - offset(v)));
+    let (first_u, first_v) = (ceil(lo[u] - offset(u)).max(0.0), ceil(lo[v] - offset(v)).max(0.0));
+    // Most triangles of a fine scan lie between the rays.
+    if last_u < first_u || last_v < first_v {
         return;
     }
-    for iv in first(v)..=(last(v) as usize).min(nv - 1) {
-        for iu in first(u)..=(last(u) as usize).min(nu - 1) {
+    for iv in first_v as usize..=(last_v as usize).min(nv - 1) {
+        for iu in first_u as usize..=(last_u as usize).min(nu - 1) {
             let (ru, rv) = (iu as f32 + offset(u), iv as f32 + offset(v));
             // Signed areas of the sub-triangles opposite each corner, in the (u, v) plane.
             let e = |a: Vec3, b: Vec3| (b[u] - a[u]) * (rv - a[v]) - (b[v] - a[v]) * (ru - a[u]);
