@@ -88,7 +88,8 @@ impl<'a> TriangleTree<'a> {
     }
 
     /// The closest point of the mesh to `p` no farther than `limit` (which may be infinite),
-    /// if any; of points equally close, the first found.
+    /// if any; of triangles equally close, the lowest numbered, so that a tree over fewer of
+    /// the triangles gives the same answer wherever it holds the nearest.
     pub fn closest(&self, p: Vec3, limit: f32) -> Option<Closest> {
         let gap = |n: &Node| (n.lo - p).max(p - n.hi).max(Vec3::ZERO).length_squared();
         let mut reach = limit * limit;
@@ -108,7 +109,8 @@ impl<'a> TriangleTree<'a> {
                     let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
                     let (point, bary) = closest_on_triangle(p, a, b, c);
                     let d = point.distance_squared(p);
-                    if d <= reach && best.is_none_or(|b| d < b.distance) {
+                    // Of equally close triangles the lowest numbered, whatever the tree's shape.
+                    if d <= reach && best.is_none_or(|b| d < b.distance || (d == b.distance && t < b.triangle)) {
                         reach = d;
                         best = Some(Closest { triangle: t, bary, point, distance: d });
                     }

@@ -268,17 +268,19 @@ fn joints_outside(model: &check::Model, body: &[Vec3], surface: &[[u32; 3]], tim
 }
 
 /// The garments' vertices inside the body (`check::under`): for each garment the skin under
-/// its vertices, and how much lies inside at rest and at worst.
-struct GarmentsInside {
+/// its vertices (looked for only under those found inside), and how much lies inside at rest
+/// and at worst.
+struct GarmentsInside<'a> {
+    /// The body as stored, then the garments.
+    stored: &'a [&'a [Vec3]],
     under: Vec<check::under::SkinUnder>,
     reports: Vec<InsideReport>,
 }
 
-impl GarmentsInside {
-    /// `stored[0]` the body as stored, the garments after it.
-    fn new(stored: &[&[Vec3]], surface: &[[u32; 3]]) -> GarmentsInside {
-        let under: Vec<_> = stored[1..].iter().map(|g| check::under::SkinUnder::new(stored[0], surface, g)).collect();
-        let mut inside = GarmentsInside { under, reports: Vec::new() };
+impl<'a> GarmentsInside<'a> {
+    fn new(stored: &'a [&'a [Vec3]], surface: &[[u32; 3]]) -> GarmentsInside<'a> {
+        let under = stored[1..].iter().map(|g| check::under::SkinUnder::unknown(stored[0], surface, g.len())).collect();
+        let mut inside = GarmentsInside { stored, under, reports: Vec::new() };
         inside.reports = inside
             .shares(stored, surface)
             .into_iter()
@@ -290,35 +292,30 @@ impl GarmentsInside {
     /// Each garment's share inside the body posed as `posed` (the body first), all of it and
     /// beyond the skin under it: every garment's vertices in one inside test, then the
     /// markers of those inside in another.
-    fn shares<V: AsRef<[Vec3]>>(&self, posed: &[V], surface: &[[u32; 3]]) -> Vec<(f32, f32)> {
+    fn shares<V: AsRef<[Vec3]>>(&mut self, posed: &[V], surface: &[[u32; 3]]) -> Vec<(f32, f32)> {
         let body = posed[0].as_ref();
         let garments: Vec<&[Vec3]> = posed[1..].iter().map(AsRef::as_ref).collect();
         let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
         let inside = check::points_inside_by_parity(body, surface, &points);
         // The garment of each vertex inside whose skin has a marker, and the marker.
-        let mut at = 0;
-        let (which, markers): (Vec<usize>, Vec<Vec3>) = garments
-            .iter()
-            .enumerate()
-            .flat_map(|(k, g)| {
-                let first = at;
-                at += g.len();
-                let inside = &inside[first..first + g.len()];
-                (0..g.len())
-                    .filter(move |&v| inside[v])
-                    .filter_map(move |v| Some((k, self.under[k].at(v, body, surface)?)))
-            })
-            .unzip();
-        let covered = check::points_inside_by_parity(body, surface, &markers);
-        let mut beyond: Vec<usize> = vec![0; garments.len()];
-        let mut all: Vec<usize> = vec![0; garments.len()];
+        let (mut which, mut markers) = (Vec::new(), Vec::new());
+        let mut all = vec![0usize; garments.len()];
         let mut at = 0;
         for (k, g) in garments.iter().enumerate() {
-            all[k] = inside[at..at + g.len()].iter().filter(|i| **i).count();
-            beyond[k] = all[k];
+            let found: Vec<usize> = (0..g.len()).filter(|&v| inside[at + v]).collect();
             at += g.len();
+            all[k] = found.len();
+            self.under[k].find(self.stored[0], surface, self.stored[k + 1], &found);
+            for v in found {
+                if let Some(m) = self.under[k].at(v, body, surface) {
+                    which.push(k);
+                    markers.push(m);
+                }
+            }
         }
+        let covered = check::points_inside_by_parity(body, surface, &markers);
         // Those over skin that another part of the body has come over are not beyond it.
+        let mut beyond = all.clone();
         for (&k, &c) in which.iter().zip(&covered) {
             beyond[k] -= usize::from(c);
         }

@@ -31,10 +31,15 @@ struct Marker {
     lift: f32,
 }
 
-/// The skin under every vertex of one garment.
+/// The skin under the vertices of one garment, found for all of them or as they are asked
+/// for.
 #[derive(Debug, Clone)]
 pub struct SkinUnder {
     markers: Vec<Option<Marker>>,
+    /// Per vertex, whether its skin has been looked for.
+    known: Vec<bool>,
+    /// How far from the body a vertex may be and still have skin under it, metres.
+    reach: f32,
 }
 
 impl SkinUnder {
@@ -42,12 +47,37 @@ impl SkinUnder {
     /// (`body` its rest positions); none for a vertex farther than [`REACH_FRACTION`] of the
     /// body's height.
     pub fn new(body: &[Vec3], surface: &[[u32; 3]], garment: &[Vec3]) -> SkinUnder {
+        let mut under = SkinUnder::unknown(body, surface, garment.len());
+        under.find(body, surface, garment, &(0..garment.len()).collect::<Vec<_>>());
+        under
+    }
+
+    /// The skin under none of `count` vertices yet: [`SkinUnder::find`] looks for it.
+    pub fn unknown(body: &[Vec3], surface: &[[u32; 3]], count: usize) -> SkinUnder {
         let (lo, hi) = bounds(surface.iter().flatten().map(|&v| body[v as usize]));
-        let reach = REACH_FRACTION * (hi.y - lo.y).max(0.0);
-        let (glo, ghi) = bounds(garment.iter().copied());
-        let tree = TriangleTree::within(body, surface, glo - reach, ghi + reach);
-        let closest: Vec<Option<Closest>> = garment.par_iter().map(|&p| tree.closest(p, reach)).collect();
-        SkinUnder::from_closest(body, surface, garment, &closest)
+        SkinUnder {
+            markers: vec![None; count],
+            known: vec![false; count],
+            reach: REACH_FRACTION * (hi.y - lo.y).max(0.0),
+        }
+    }
+
+    /// Looks for the skin under those of `vertices` (of `garment`, rest positions) not yet
+    /// looked for, as [`SkinUnder::new`] does for all.
+    pub fn find(&mut self, body: &[Vec3], surface: &[[u32; 3]], garment: &[Vec3], vertices: &[usize]) {
+        let todo: Vec<usize> = vertices.iter().copied().filter(|&v| !self.known[v]).collect();
+        if todo.is_empty() {
+            return;
+        }
+        let (lo, hi) = bounds(todo.iter().map(|&v| garment[v]));
+        let tree = TriangleTree::within(body, surface, lo - self.reach, hi + self.reach);
+        let found: Vec<Option<Marker>> = todo
+            .par_iter()
+            .map(|&v| Some(marker(body, surface, garment[v], &tree.closest(garment[v], self.reach)?)))
+            .collect();
+        for (v, m) in todo.into_iter().zip(found) {
+            (self.markers[v], self.known[v]) = (m, true);
+        }
     }
 
     /// The skin under each of `garment` from its closest point of `surface` (`None` for
@@ -58,26 +88,25 @@ impl SkinUnder {
         garment: &[Vec3],
         closest: &[Option<Closest>],
     ) -> SkinUnder {
-        let markers = garment
-            .iter()
-            .zip(closest)
-            .map(|(&p, c)| {
-                let c = c.as_ref()?;
-                let normal = face_normal(body, surface[c.triangle as usize]);
-                let side = if (p - c.point).dot(normal) < 0.0 { -1.0 } else { 1.0 };
-                Some(Marker { triangle: c.triangle, bary: c.bary, lift: side * c.distance.max(LEAST_LIFT_M) })
-            })
-            .collect();
-        SkinUnder { markers }
+        let markers = garment.iter().zip(closest).map(|(&p, c)| Some(marker(body, surface, p, c.as_ref()?))).collect();
+        SkinUnder { markers, known: vec![true; garment.len()], reach: f32::INFINITY }
     }
 
-    /// Vertex `v`'s marker on the body posed at `posed`, if it has skin under it.
+    /// Vertex `v`'s marker on the body posed at `posed`, if it has skin under it (and it has
+    /// been looked for).
     pub fn at(&self, v: usize, posed: &[Vec3], surface: &[[u32; 3]]) -> Option<Vec3> {
         let m = self.markers.get(v)?.as_ref()?;
         let t = surface[m.triangle as usize];
         let [a, b, c] = t.map(|k| posed[k as usize]);
         Some(a * m.bary.x + b * m.bary.y + c * m.bary.z + face_normal(posed, t) * m.lift)
     }
+}
+
+/// The marker of a garment vertex at `p` whose closest body point is `c`.
+fn marker(body: &[Vec3], surface: &[[u32; 3]], p: Vec3, c: &Closest) -> Marker {
+    let normal = face_normal(body, surface[c.triangle as usize]);
+    let side = if (p - c.point).dot(normal) < 0.0 { -1.0 } else { 1.0 };
+    Marker { triangle: c.triangle, bary: c.bary, lift: side * c.distance.max(LEAST_LIFT_M) }
 }
 
 fn face_normal(positions: &[Vec3], t: [u32; 3]) -> Vec3 {
