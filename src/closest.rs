@@ -72,12 +72,11 @@ impl<'a> TriangleTree<'a> {
         for i in (0..nodes.len()).rev() {
             let n = nodes[i];
             let (lo, hi) = if n.count > 0 {
-                order[n.first as usize..(n.first + n.count) as usize]
-                    .iter()
-                    .flat_map(|&t| corners(&triangles[t as usize]))
-                    .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
-                        (lo.min(p), hi.max(p))
-                    })
+                bounds(
+                    order[n.first as usize..(n.first + n.count) as usize]
+                        .iter()
+                        .flat_map(|&t| corners(&triangles[t as usize])),
+                )
             } else {
                 let (a, b) = (nodes[i + 1], nodes[i + n.first as usize]);
                 (a.lo.min(b.lo), a.hi.max(b.hi))
@@ -163,10 +162,7 @@ fn build_into(nodes: &mut Vec<Node>, items: &mut [(Vec3, u32)], offset: u32) {
 /// Orders `items` about the median of their centres along the longest side of the centres'
 /// box; returns the median's place.
 fn split(items: &mut [(Vec3, u32)]) -> usize {
-    let (lo, hi) =
-        items.iter().fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), (c, _)| {
-            (lo.min(*c), hi.max(*c))
-        });
+    let (lo, hi) = bounds(items.iter().map(|(c, _)| *c));
     let side = hi - lo;
     let axis = if side.x >= side.y && side.x >= side.z {
         0
@@ -178,6 +174,13 @@ fn split(items: &mut [(Vec3, u32)]) -> usize {
     let mid = items.len() / 2;
     items.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]).then(a.1.cmp(&b.1)));
     mid
+}
+
+/// The box of `points`: its lowest and highest corner (infinite and inverted for none).
+pub fn bounds(points: impl IntoIterator<Item = Vec3>) -> (Vec3, Vec3) {
+    points
+        .into_iter()
+        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(p), hi.max(p)))
 }
 
 /// The point of triangle `abc` closest to `p`, and its barycentric coordinates (Ericson,

@@ -13,7 +13,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::closest::{Closest, TriangleTree};
+use crate::closest::{bounds, Closest, TriangleTree};
 
 /// How far from the body a garment vertex may be and still have skin under it, as a
 /// fraction of the body's height (as far as the garment transfer matches).
@@ -112,16 +112,6 @@ fn marker(body: &[Vec3], surface: &[[u32; 3]], p: Vec3, c: &Closest) -> Marker {
 fn face_normal(positions: &[Vec3], t: [u32; 3]) -> Vec3 {
     let [a, b, c] = t.map(|k| positions[k as usize]);
     (b - a).cross(c - a).normalize_or_zero()
-}
-
-fn bounds(points: impl Iterator<Item = Vec3>) -> (Vec3, Vec3) {
-    let (lo, hi) =
-        points.fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(p), hi.max(p)));
-    if lo.x <= hi.x {
-        (lo, hi)
-    } else {
-        (Vec3::ZERO, Vec3::ZERO)
-    }
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use super::Influences;
 pub use crate::closest::Closest;
-use crate::closest::TriangleTree;
+use crate::closest::{bounds, TriangleTree};
 
 /// How far from the body a garment vertex may be and still be matched directly, as a
 /// fraction of stature (4%: about 7 cm on an adult, a loose trouser leg).
@@ -95,9 +95,7 @@ pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
 pub fn weigh(body: &BodySurface<'_>, positions: &[Vec3], triangles: &[[u32; 3]], stature_m: f32) -> GarmentWeights {
     let limit = MATCH_DISTANCE * stature_m;
     // Only the body's triangles within reach of the garment can be matched.
-    let (lo, hi) = positions
-        .iter()
-        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (lo, hi) = bounds(positions.iter().copied());
     let tree = TriangleTree::within(body.positions, body.triangles, lo - limit, hi + limit);
     let body_normals = vertex_normals(body.positions, body.triangles);
     let garment_normals = vertex_normals(positions, triangles);
