@@ -175,15 +175,10 @@ pub fn keep_outside(
     if options.is_empty() {
         return 0;
     }
-    let vertices: Vec<usize> = options.iter().map(|o| o.0).collect();
     // Per option, the poses it leaves its skin at and the poses it is inside at.
     let mut counts: Vec<Vec<(usize, usize)>> = options.iter().map(|o| vec![(0, 0); o.1.len()]).collect();
     for skinning in poses {
-        let found = inside_at(positions, body, &under, skinning, &vertices, |v| {
-            let k = vertices.partition_point(|&x| x < v);
-            options[k].1.as_slice()
-        });
-        for (count, found) in counts.iter_mut().zip(found) {
+        for (count, found) in counts.iter_mut().zip(inside_at(positions, body, &under, skinning, &options)) {
             for (c, (inside, left)) in count.iter_mut().zip(found) {
                 *c = (c.0 + usize::from(left), c.1 + usize::from(inside));
             }
@@ -201,39 +196,35 @@ pub fn keep_outside(
     changed
 }
 
-/// For each of `vertices` (increasing) and each of the weights `options(v)` gives it,
-/// whether at the pose `skinning` it lies inside the body, and whether it does while riding
-/// its skin would not (it has left its skin): every point and marker in one inside test.
-fn inside_at<'o>(
+/// For each vertex of `options` and each of the weights it may take, whether at the pose
+/// `skinning` it lies inside the body, and whether it does while riding its skin would not
+/// (it has left its skin): every point and marker in one inside test.
+fn inside_at(
     positions: &[Vec3],
     body: &BodySurface<'_>,
     under: &SkinUnder,
     skinning: &[Mat4],
-    vertices: &[usize],
-    options: impl Fn(usize) -> &'o [Influences] + Sync,
+    options: &[(usize, Vec<Influences>)],
 ) -> Vec<Vec<(bool, bool)>> {
     let posed = posed_body(body, skinning);
-    let (marked, markers): (Vec<usize>, Vec<Vec3>) =
-        vertices.iter().filter_map(|&v| Some((v, under.at(v, &posed, body.triangles)?))).unzip();
-    let moved: Vec<Vec3> = vertices
+    let moved: Vec<Vec3> = options
         .par_iter()
-        .flat_map_iter(|&v| options(v).iter().map(move |inf| inf.skin_point(positions[v], skinning)))
+        .flat_map_iter(|(v, opts)| opts.iter().map(|inf| inf.skin_point(positions[*v], skinning)))
         .collect();
-    let points: Vec<Vec3> = moved.iter().chain(&markers).copied().collect();
+    // Each vertex's marker, if it has skin under it; the markers follow the options.
+    let markers: Vec<Option<Vec3>> = options.iter().map(|(v, _)| under.at(*v, &posed, body.triangles)).collect();
+    let points: Vec<Vec3> = moved.iter().copied().chain(markers.iter().flatten().copied()).collect();
     let inside = points_inside_by_parity(&posed, body.triangles, &points);
-    let (moved_inside, markers_inside) = inside.split_at(moved.len());
-    // Whether another part of the body has come over each vertex's skin.
-    let mut covered = vec![false; positions.len()];
-    for (&v, &m) in marked.iter().zip(markers_inside) {
-        covered[v] = m;
-    }
+    let (moved_inside, mut markers_inside) = (&inside[..moved.len()], inside[moved.len()..].iter());
     let mut at = 0;
-    vertices
+    options
         .iter()
-        .map(|&v| {
-            let n = options(v).len();
-            let found = moved_inside[at..at + n].iter().map(|&i| (i, i && !covered[v])).collect();
-            at += n;
+        .zip(&markers)
+        .map(|((_, opts), marker)| {
+            // Whether another part of the body has come over the vertex's skin.
+            let covered = marker.is_some() && markers_inside.next().copied().unwrap_or(false);
+            let found = moved_inside[at..at + opts.len()].iter().map(|&i| (i, i && !covered)).collect();
+            at += opts.len();
             found
         })
         .collect()
