@@ -79,24 +79,19 @@ fn parse(path: &Path, file: Vec<u8>) -> gltf::Result<Loaded> {
     let base = path.parent().unwrap_or(Path::new("."));
     let mut buffers = Vec::with_capacity(document.buffers().len());
     for buffer in document.buffers() {
-        let bytes = match buffer.source() {
+        buffers.push(match buffer.source() {
             Source::Bin => Bytes::InFile(bin.clone().ok_or(gltf::Error::MissingBlob)?),
             source @ Source::Uri(_) => Bytes::Read(Data::from_source_and_blob(source, Some(base), &mut None)?),
-        };
-        let length = match &bytes {
-            Bytes::InFile(range) => range.len(),
-            Bytes::Read(data) => data.len(),
-        };
-        if length < buffer.length() {
-            return Err(gltf::Error::BufferLength {
-                buffer: buffer.index(),
-                expected: buffer.length(),
-                actual: length,
-            });
-        }
-        buffers.push(bytes);
+        });
     }
-    Ok(Loaded { document, file, buffers })
+    let loaded = Loaded { document, file, buffers };
+    for buffer in loaded.document.buffers() {
+        let actual = loaded.buffer(buffer.index()).map_or(0, <[u8]>::len);
+        if actual < buffer.length() {
+            return Err(gltf::Error::BufferLength { buffer: buffer.index(), expected: buffer.length(), actual });
+        }
+    }
+    Ok(loaded)
 }
 
 #[cfg(test)]
