@@ -194,7 +194,14 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let fit = stages.run("coincide", || coincide(options, &bvh, &body.skeleton))?;
     let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
     let weights = stages.run("weight", || {
-        skin::compute(options.weights, &bvh, &fit, &scene, &mesh.triangles, &body.parts, body.stature_m)
+        let skin_body = skin::Body {
+            positions: &scene,
+            weld: &body.weld,
+            triangles: &mesh.triangles,
+            parts: &body.parts,
+            stature_m: body.stature_m,
+        };
+        skin::compute(options.weights, &bvh, &fit, &skin_body)
     });
     let floor_y = body.skeleton.lowest_y();
     let soles = motion::feet::soles(&bvh, &fit, &scene, &weights.influences);

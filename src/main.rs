@@ -166,12 +166,9 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(err) => {
+            // Each error's message already ends with what caused it (the system's words for
+            // a file that cannot be read), so it is one line.
             eprintln!("bvh2gltf: error: {err}");
-            let mut source = std::error::Error::source(&err);
-            while let Some(cause) = source {
-                eprintln!("  caused by: {cause}");
-                source = cause.source();
-            }
             ExitCode::from(err.exit_code())
         }
     }

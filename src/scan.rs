@@ -82,6 +82,8 @@ pub struct Body {
     pub skeleton: Skeleton,
     /// Per vertex of the file, its body part (`None` for other pieces).
     pub parts: Vec<Option<Part>>,
+    /// Per vertex of the file, its welded representative (the first vertex at its position).
+    pub weld: Vec<u32>,
     /// Floor to crown, metres.
     pub stature_m: f32,
 }
@@ -236,7 +238,13 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, 
         part_vertices,
         warnings,
     };
-    let body = Body { frame, skeleton: measured.skeleton, parts: measured.parts, stature_m: survey.stature_m };
+    let body = Body {
+        frame,
+        skeleton: measured.skeleton,
+        parts: measured.parts,
+        weld: comps.weld,
+        stature_m: survey.stature_m,
+    };
     Ok((body, survey))
 }
 

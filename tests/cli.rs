@@ -58,6 +58,8 @@ fn missing_file_names_the_file() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.starts_with("bvh2gltf: error: samples/no_such.bvh: "), "{err}");
+    // One line: what the system said is in it once, not repeated as a cause.
+    assert_eq!(err.lines().count(), 1, "{err}");
 }
 
 #[test]

@@ -2,8 +2,9 @@
 //!
 //! Takes the body in scene space with its measured parts and the coincided skeleton; returns
 //! `SkinWeights`. The limb chains are built once (`chains`); a `Method` weights the
-//! body's own vertices (`paper`: the paper's regions and equal shares); every other vertex
-//! (detached pieces today) takes its weights from the weighted ones by `transfer`.
+//! body's own vertices (`smooth`: a voxel field, the default; `paper`: the paper's regions
+//! and equal shares); every other vertex (detached pieces) takes its weights from the weighted
+//! ones by `transfer`; smooth weights are then averaged along the mesh's edges (`edges`).
 
 use std::collections::BTreeMap;
 
@@ -15,6 +16,7 @@ use crate::bvh::{Bvh, JointId};
 use crate::fit::Fit;
 
 pub mod chains;
+pub mod edges;
 pub mod garment;
 pub mod paper;
 pub mod smooth;
@@ -191,19 +193,28 @@ impl SkinWeights {
     }
 }
 
-/// Weights every vertex of the mesh `positions`, `triangles` (scene space): the body's
-/// (`parts[i]` is `Some`) by `method`, and whatever the method leaves unweighted (loose
-/// pieces) by transfer from the nearest weighted vertex. Should the method weight nothing
-/// (no bone to weight by), every vertex goes to the first joint, the root.
-pub fn compute(
-    method: Method,
-    bvh: &Bvh,
-    fit: &Fit,
-    positions: &[Vec3],
-    triangles: &[[u32; 3]],
-    parts: &[Option<Part>],
-    stature_m: f32,
-) -> SkinWeights {
+/// The body as the weights take it: scene space, every vertex of the scan.
+#[derive(Debug, Clone, Copy)]
+pub struct Body<'a> {
+    /// Positions, scene space.
+    pub positions: &'a [Vec3],
+    /// Per vertex, its welded representative (the first vertex at its position).
+    pub weld: &'a [u32],
+    /// The scan's triangles.
+    pub triangles: &'a [[u32; 3]],
+    /// Per vertex, its body part (`None` for other pieces).
+    pub parts: &'a [Option<Part>],
+    /// Floor to crown, metres.
+    pub stature_m: f32,
+}
+
+/// Weights every vertex of `body`: the body's own (`parts[i]` is `Some`) by `method`, and
+/// whatever the method leaves unweighted (loose pieces) by transfer from the nearest weighted
+/// vertex; smooth weights are then averaged along the mesh's edges ([`edges`]). Should the
+/// method weight nothing (no bone to weight by), every vertex goes to the first joint, the
+/// root.
+pub fn compute(method: Method, bvh: &Bvh, fit: &Fit, body: &Body<'_>) -> SkinWeights {
+    let Body { positions, weld, triangles, parts, stature_m } = *body;
     let chains = Chains::new(bvh, fit);
     let mut influences = match method {
         Method::Smooth => smooth::weigh(&chains, positions, triangles, parts, stature_m),
@@ -219,6 +230,9 @@ pub fn compute(
         for (i, inf) in unweighted.iter().zip(transfer::nearest(&from, &to, stature_m)) {
             influences[*i] = inf;
         }
+    }
+    if method == Method::Smooth && !weighted.is_empty() {
+        edges::smooth(&mut influences, positions, weld, triangles, edges::Reach::for_stature(stature_m));
     }
     SkinWeights { influences, method, transferred: if weighted.is_empty() { 0 } else { unweighted.len() } }
 }
