@@ -14,6 +14,7 @@ use crate::check::under::SkinUnder;
 use crate::check::{points_inside_by_parity, InsideReport};
 use crate::error::Result;
 use crate::export::{self, SkinnedMesh};
+use crate::skin::edges::{self, Reach};
 use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
 use crate::space::Frame;
@@ -48,7 +49,8 @@ pub struct GarmentReport {
     pub matched: usize,
     /// Vertices whose weights were filled in over the garment.
     pub filled: usize,
-    /// Vertices that took the weights of the skin under them to stay out of the body.
+    /// Vertices that took weights nearer the skin under them, to stay out of the body and in
+    /// front of their own skin.
     pub reweighted: usize,
     /// The largest share, over the dressing poses, of the matched vertices that pass behind
     /// the skin they were matched to (the tangent plane of that body triangle, posed): how
@@ -103,6 +105,9 @@ pub fn dress(
     for g in garments {
         let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
+        // A coarse garment samples the body's blend at few points, as a coarse body does.
+        let weld = crate::body::components::find_components(&g.mesh).weld;
+        edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         let reweighted = keep_outside(&scene, &mut weights, body, poses);
         let under_own_skin_worst = under_own_skin(&scene, &weights, body, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
@@ -131,14 +136,18 @@ fn posed_body(body: &BodySurface<'_>, skinning: &[Mat4]) -> Vec<Vec3> {
     body.positions.par_iter().zip(body.influences).map(|(p, inf)| inf.skin_point(*p, skinning)).collect()
 }
 
-/// Keeps a garment out of the body as far as its weights can: every vertex outside the body
-/// at rest that one of `poses` (skinning matrices per joint) pushes inside tries the weights
-/// of the skin under it instead (each corner of the body triangle it matched, and that
-/// triangle's dominant joint alone) and keeps whichever leaves its skin at the fewest poses
-/// (`check::under`: inside the body where riding its skin would not be, which its weights
-/// decide), then of those whichever is inside at the fewest (where another part of the body
-/// has come over its skin, no weights that follow the skin keep it out, but some may fare
-/// better than others). Returns how many vertices changed.
+/// Keeps a garment out of the body as far as its weights can. Every vertex outside the body at
+/// rest that one of `poses` (skinning matrices per joint) pushes inside, or that passes behind
+/// the skin it was matched to, tries the weights of the skin under it instead, in order of how
+/// far they move it from its own: halfway to the skin's weights at its matched point, those
+/// weights, halfway to each corner of the matched triangle, each corner. It keeps the first
+/// that, over the poses, leaves its skin at the fewest (`check::under`: inside the body where
+/// riding its skin would not be, which its weights decide), then passes behind its own skin
+/// at the fewest, then is inside at the fewest (where another part of the body has come over
+/// its skin, no weights that follow the skin keep it out, but some fare better than others).
+/// The gentler weights come first so that a vertex moves no further from its neighbours than
+/// it must: a change between neighbours stretches the edge between them. Returns how many
+/// vertices changed.
 pub fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
@@ -148,26 +157,32 @@ pub fn keep_outside(
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
         points_inside_by_parity(body.positions, body.triangles, positions).iter().map(|inside| !inside).collect();
-    // First the vertices some pose pushes inside with their own weights.
+    let own_skin = OwnSkin::new(positions, weights, body);
+    // First the vertices some pose pushes inside, or behind their skin, with their own weights.
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
     for skinning in poses {
+        let posed = posed_body(body, skinning);
         let moved: Vec<Vec3> =
             watched.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
-        let inside = points_inside_by_parity(&posed_body(body, skinning), body.triangles, &moved);
-        for (&v, inside) in watched.iter().zip(inside) {
-            pushed[v] |= inside;
+        let inside = points_inside_by_parity(&posed, body.triangles, &moved);
+        for ((&v, inside), p) in watched.iter().zip(inside).zip(&moved) {
+            pushed[v] |= inside || own_skin.behind(v, *p, &posed);
         }
     }
     // Then, for those only, the weights they may take instead, at every pose.
     let options: Vec<(usize, Vec<Influences>)> = (0..positions.len())
         .filter(|&v| pushed[v])
         .map(|v| {
-            let mut c = vec![weights.influences[v]];
+            let own = weights.influences[v];
+            let mut c = vec![own];
             if let Some(closest) = weights.closest[v] {
-                let corners = body.triangles[closest.triangle as usize];
-                c.extend(corners.iter().map(|&k| body.influences[k as usize]));
-                c.push(Influences::single(garment::influences_at(body, &closest).joints()[0]));
+                let halfway = |other: Influences| garment::blend([(own, 0.5), (other, 0.5)]);
+                let skin = garment::influences_at(body, &closest);
+                let corners = body.triangles[closest.triangle as usize].map(|k| body.influences[k as usize]);
+                c.extend([halfway(skin), skin]);
+                c.extend(corners.map(halfway));
+                c.extend(corners);
             }
             (v, c)
         })
@@ -175,12 +190,15 @@ pub fn keep_outside(
     if options.is_empty() {
         return 0;
     }
-    // Per option, the poses it leaves its skin at and the poses it is inside at.
-    let mut counts: Vec<Vec<(usize, usize)>> = options.iter().map(|o| vec![(0, 0); o.1.len()]).collect();
+    // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
+    let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
     for skinning in poses {
-        for (count, found) in counts.iter_mut().zip(inside_at(positions, body, &under, skinning, &options)) {
-            for (c, (inside, left)) in count.iter_mut().zip(found) {
-                *c = (c.0 + usize::from(left), c.1 + usize::from(inside));
+        let found = fates_at(positions, body, &under, &own_skin, skinning, &options);
+        for (count, found) in counts.iter_mut().zip(found) {
+            for (c, fate) in count.iter_mut().zip(found) {
+                for (n, happened) in c.iter_mut().zip([fate.left, fate.behind, fate.inside]) {
+                    *n += usize::from(happened);
+                }
             }
         }
     }
@@ -196,16 +214,56 @@ pub fn keep_outside(
     changed
 }
 
-/// For each vertex of `options` and each of the weights it may take, whether at the pose
-/// `skinning` it lies inside the body, and whether it does while riding its skin would not
-/// (it has left its skin): every point and marker in one inside test.
-fn inside_at(
+/// What happens to a garment vertex at a pose with given weights.
+#[derive(Debug, Clone, Copy)]
+struct Fate {
+    /// It lies inside the body.
+    inside: bool,
+    /// It lies inside the body while riding its skin would not: it has left its skin.
+    left: bool,
+    /// It has passed behind the skin it was matched to.
+    behind: bool,
+}
+
+/// The skin each matched garment vertex was matched to, where the vertex lay in front of it
+/// at rest: a vertex that passes behind it in motion lets the skin show through.
+struct OwnSkin<'a> {
+    body: &'a BodySurface<'a>,
+    /// Per vertex, its matched point if it lay in front of it at rest.
+    front_of: Vec<Option<garment::Closest>>,
+}
+
+impl<'a> OwnSkin<'a> {
+    fn new(positions: &[Vec3], weights: &garment::GarmentWeights, body: &'a BodySurface<'a>) -> OwnSkin<'a> {
+        let corners = |c: &garment::Closest| body.triangles[c.triangle as usize].map(|v| body.positions[v as usize]);
+        let front_of = (0..positions.len())
+            .map(|v| weights.closest[v].filter(|c| weights.matched[v] && side(positions[v], c, corners(c)) > 0.0))
+            .collect();
+        OwnSkin { body, front_of }
+    }
+
+    /// Whether vertex `v`, moved to `p`, is behind its skin, the body's vertex `k` being at
+    /// `corner(k)`.
+    fn behind_with(&self, v: usize, p: Vec3, corner: impl Fn(u32) -> Vec3) -> bool {
+        self.front_of[v].is_some_and(|c| side(p, &c, self.body.triangles[c.triangle as usize].map(&corner)) < 0.0)
+    }
+
+    /// Whether vertex `v`, moved to `p`, is behind its skin on the body posed as `posed`.
+    fn behind(&self, v: usize, p: Vec3, posed: &[Vec3]) -> bool {
+        self.behind_with(v, p, |k| posed[k as usize])
+    }
+}
+
+/// For each vertex of `options` and each of the weights it may take, its [`Fate`] at the pose
+/// `skinning`: every point and marker in one inside test.
+fn fates_at(
     positions: &[Vec3],
     body: &BodySurface<'_>,
     under: &SkinUnder,
+    own_skin: &OwnSkin<'_>,
     skinning: &[Mat4],
     options: &[(usize, Vec<Influences>)],
-) -> Vec<Vec<(bool, bool)>> {
+) -> Vec<Vec<Fate>> {
     let posed = posed_body(body, skinning);
     let moved: Vec<Vec3> = options
         .par_iter()
@@ -220,10 +278,16 @@ fn inside_at(
     options
         .iter()
         .zip(&markers)
-        .map(|((_, opts), marker)| {
+        .map(|((v, opts), marker)| {
             // Whether another part of the body has come over the vertex's skin.
             let covered = marker.is_some() && markers_inside.next().copied().unwrap_or(false);
-            let found = moved_inside[at..at + opts.len()].iter().map(|&i| (i, i && !covered)).collect();
+            let found = (at..at + opts.len())
+                .map(|k| Fate {
+                    inside: moved_inside[k],
+                    left: moved_inside[k] && !covered,
+                    behind: own_skin.behind(*v, moved[k], &posed),
+                })
+                .collect();
             at += opts.len();
             found
         })
@@ -246,24 +310,14 @@ fn under_own_skin(
     body: &BodySurface<'_>,
     poses: &[Vec<Mat4>],
 ) -> f32 {
-    let corners = |c: &garment::Closest, pose: Option<&[Mat4]>| {
-        body.triangles[c.triangle as usize].map(|v| {
-            let p = body.positions[v as usize];
-            pose.map_or(p, |s| body.influences[v as usize].skin_point(p, s))
-        })
-    };
-    let watched: Vec<(usize, garment::Closest)> = (0..positions.len())
-        .filter_map(|v| Some((v, weights.closest[v].filter(|_| weights.matched[v])?)))
-        .filter(|(v, c)| side(positions[*v], c, corners(c, None)) > 0.0)
-        .collect();
+    let own_skin = OwnSkin::new(positions, weights, body);
+    let watched: Vec<usize> = (0..positions.len()).filter(|&v| own_skin.front_of[v].is_some()).collect();
     let mut worst = 0.0f32;
     for skinning in poses {
+        let corner = |k: u32| body.influences[k as usize].skin_point(body.positions[k as usize], skinning);
         let under = watched
             .par_iter()
-            .filter(|(v, c)| {
-                let moved = weights.influences[*v].skin_point(positions[*v], skinning);
-                side(moved, c, corners(c, Some(skinning))) < 0.0
-            })
+            .filter(|&&v| own_skin.behind_with(v, weights.influences[v].skin_point(positions[v], skinning), corner))
             .count();
         worst = worst.max(under as f32 / watched.len().max(1) as f32);
     }

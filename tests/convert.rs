@@ -513,7 +513,7 @@ fn makehuman_dressed_with_every_corpus_motion() {
         }
     }
     println!("worst share of a garment under its own skin: {worst_under:.2}%");
-    assert!(worst_under <= 5.0, "a garment passes under its own skin at {worst_under:.2}% of its vertices");
+    assert!(worst_under <= 2.0, "a garment passes under its own skin at {worst_under:.2}% of its vertices");
     // Inside the body where riding its skin would not be: what the garment's weights decide.
     println!("worst increase of a garment inside the body beyond the skin under it: {worst_beyond:.2} points");
     assert!(worst_beyond <= 1.0, "a garment leaves its skin for the body's inside at {worst_beyond:.2} more points");

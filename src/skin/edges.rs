@@ -65,17 +65,17 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
     let corners = |t: &[u32; 3]| t.map(rep);
     let long =
         |a: u32, b: u32| positions[a as usize].distance_squared(positions[b as usize]) > reach.voxel * reach.voxel;
-    let mut free = vec![false; influences.len()];
-    let marked: Vec<u32> = triangles
-        .par_iter()
-        .flat_map_iter(|t| {
-            let [a, b, c] = corners(t);
-            [(a, b), (b, c), (c, a)].into_iter().filter(move |&(p, q)| long(p, q)).flat_map(|(p, q)| [p, q])
-        })
-        .collect();
-    if marked.is_empty() {
+    let long_edges = |t: &[u32; 3]| {
+        let [a, b, c] = corners(t);
+        [(a, b), (b, c), (c, a)].into_iter().filter(move |&(p, q)| long(p, q))
+    };
+    // A dense scan has no edge longer than a voxel: one pass that allocates nothing.
+    // (Seam copies lie where their representatives do, so the file's own corners serve.)
+    if !triangles.par_iter().any(|&[a, b, c]| long(a, b) || long(b, c) || long(c, a)) {
         return;
     }
+    let mut free = vec![false; influences.len()];
+    let marked: Vec<u32> = triangles.par_iter().flat_map_iter(|t| long_edges(t).flat_map(|(p, q)| [p, q])).collect();
     for v in marked {
         free[v as usize] = true;
     }

@@ -63,7 +63,7 @@ pub fn influences_at(body: &BodySurface<'_>, closest: &Closest) -> Influences {
 }
 
 /// The weighted sum of several vertices' influences, the four largest kept.
-fn blend(parts: impl IntoIterator<Item = (Influences, f32)>) -> Influences {
+pub fn blend(parts: impl IntoIterator<Item = (Influences, f32)>) -> Influences {
     let mut pairs: Vec<(u16, f32)> = Vec::with_capacity(16);
     for (inf, w) in parts {
         for (j, x) in inf.joints().into_iter().zip(inf.weights()) {
