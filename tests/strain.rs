@@ -107,7 +107,11 @@ fn smooth_weights_stretch_every_corpus_pair_less() {
             row.paper.1
         );
     }
-    assert!(mean99 <= 0.75 && mean999 <= 0.6, "mean ratio p99 {mean99:.3}, p99.9 {mean999:.3}");
+    assert!(mean99 <= 0.6 && mean999 <= 0.45, "mean ratio p99 {mean99:.3}, p99.9 {mean999:.3}");
+    // Both at most half on more than half of the pairs.
+    let halved = rows.iter().filter(|r| r.ratios().0 <= 0.505 && r.ratios().1 <= 0.505).count();
+    println!("both at most half on {halved} of {} pairs", rows.len());
+    assert!(2 * halved > rows.len(), "both halved on only {halved} of {} pairs", rows.len());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
