@@ -111,10 +111,10 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
                     for n in around {
                         let l = length(n);
                         let w = NEIGHBOUR_SHARE / (l * closeness) * (reach.spread / l).powi(2).min(1.0);
-                        add(pairs, current[*n as usize], w);
+                        current[*n as usize].add_to(pairs, w);
                         own -= w;
                     }
-                    add(pairs, current[v as usize], own);
+                    current[v as usize].add_to(pairs, own);
                     Influences::top_four(pairs.iter().copied())
                 },
             )
@@ -125,18 +125,6 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
     }
     for (v, inf) in influences.iter_mut().enumerate() {
         *inf = current[rep(v as u32) as usize];
-    }
-}
-
-/// Adds `share` of `inf` to the (joint, weight) list.
-fn add(pairs: &mut Vec<(u16, f32)>, inf: Influences, share: f32) {
-    for (j, w) in inf.joints().into_iter().zip(inf.weights()) {
-        if w > 0.0 {
-            match pairs.iter_mut().find(|p| p.0 == j) {
-                Some(p) => p.1 += share * w,
-                None => pairs.push((j, share * w)),
-            }
-        }
     }
 }
 

@@ -66,14 +66,7 @@ pub fn influences_at(body: &BodySurface<'_>, closest: &Closest) -> Influences {
 pub fn blend(parts: impl IntoIterator<Item = (Influences, f32)>) -> Influences {
     let mut pairs: Vec<(u16, f32)> = Vec::with_capacity(16);
     for (inf, w) in parts {
-        for (j, x) in inf.joints().into_iter().zip(inf.weights()) {
-            if x > 0.0 {
-                match pairs.iter_mut().find(|p| p.0 == j) {
-                    Some(p) => p.1 += w * x,
-                    None => pairs.push((j, w * x)),
-                }
-            }
-        }
+        inf.add_to(&mut pairs, w);
     }
     Influences::top_four(pairs)
 }

@@ -99,6 +99,20 @@ impl Influences {
         out
     }
 
+    /// Adds `share` of each of these weights to its joint's entry of `pairs` (joint, weight),
+    /// making the entry if there is none: a weighted sum of several vertices' influences,
+    /// for [`Influences::top_four`] to cut back to four.
+    pub fn add_to(&self, pairs: &mut Vec<(u16, f32)>, share: f32) {
+        for (j, w) in self.joints.into_iter().zip(self.weights) {
+            if w > 0.0 {
+                match pairs.iter_mut().find(|p| p.0 == j) {
+                    Some(p) => p.1 += share * w,
+                    None => pairs.push((j, share * w)),
+                }
+            }
+        }
+    }
+
     /// The joint indices (BVH joint ids), four slots.
     pub fn joints(&self) -> [u16; 4] {
         self.joints
