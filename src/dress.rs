@@ -108,8 +108,10 @@ pub fn dress(
         // A coarse garment samples the body's blend at few points, as a coarse body does.
         let weld = crate::body::components::find_components(&g.mesh).weld;
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
-        let reweighted = keep_outside(&scene, &mut weights, body, poses);
-        let under_own_skin_worst = under_own_skin(&scene, &weights, body, poses);
+        // Keeping out does not change which skin each vertex was matched to.
+        let own_skin = OwnSkin::new(&scene, &weights, body);
+        let reweighted = keep_outside(&scene, &mut weights, body, &own_skin, poses);
+        let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
         reports.push(GarmentReport {
@@ -148,16 +150,16 @@ fn posed_body(body: &BodySurface<'_>, skinning: &[Mat4]) -> Vec<Vec3> {
 /// The gentler weights come first so that a vertex moves no further from its neighbours than
 /// it must: a change between neighbours stretches the edge between them. Returns how many
 /// vertices changed.
-pub fn keep_outside(
+fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
+    own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
 ) -> usize {
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
         points_inside_by_parity(body.positions, body.triangles, positions).iter().map(|inside| !inside).collect();
-    let own_skin = OwnSkin::new(positions, weights, body);
     // First the vertices some pose pushes inside, or behind their skin, with their own weights.
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
@@ -193,7 +195,7 @@ pub fn keep_outside(
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
     for skinning in poses {
-        let found = fates_at(positions, body, &under, &own_skin, skinning, &options);
+        let found = fates_at(positions, body, &under, own_skin, skinning, &options);
         for (count, found) in counts.iter_mut().zip(found) {
             for (c, fate) in count.iter_mut().zip(found) {
                 for (n, happened) in c.iter_mut().zip([fate.left, fate.behind, fate.inside]) {
@@ -307,10 +309,10 @@ fn side(p: Vec3, closest: &garment::Closest, corners: [Vec3; 3]) -> f32 {
 fn under_own_skin(
     positions: &[Vec3],
     weights: &garment::GarmentWeights,
-    body: &BodySurface<'_>,
+    own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
 ) -> f32 {
-    let own_skin = OwnSkin::new(positions, weights, body);
+    let body = own_skin.body;
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| own_skin.front_of[v].is_some()).collect();
     let mut worst = 0.0f32;
     for skinning in poses {
