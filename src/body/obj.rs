@@ -9,6 +9,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 
 use super::refs::{self, ScanFolder};
 use super::{BodyMesh, Group};
@@ -33,8 +34,7 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
             return Err(Error::Obj { path: path.into(), line: locate(&bytes, source), source });
         }
     };
-    let (file_positions, has_mtllib) = v_order.map_err(io)?;
-    assemble(models, materials, warnings, file_positions, has_mtllib, path)
+    assemble(models, materials, warnings, v_order.map_err(io)?, path)
 }
 
 /// Parses OBJ bytes; `path` names the file in errors and anchors `mtllib` and textures.
@@ -47,8 +47,8 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
         line: locate(bytes, source),
         source,
     })?;
-    let (file_positions, has_mtllib) = v_lines(bytes).map_err(|source| Error::Io { path: path.into(), source })?;
-    assemble(models, materials, warnings, file_positions, has_mtllib, path)
+    let v_order = v_lines(bytes).map_err(|source| Error::Io { path: path.into(), source })?;
+    assemble(models, materials, warnings, v_order, path)
 }
 
 type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::LoadError>, Vec<String>);
@@ -166,10 +166,10 @@ fn assemble(
     models: Vec<tobj::Model>,
     materials: std::result::Result<Vec<tobj::Material>, tobj::LoadError>,
     mut warnings: Vec<String>,
-    file_positions: Vec<Vec3>,
-    has_mtllib: bool,
+    v_order: VLines,
     path: &Path,
 ) -> Result<BodyMesh> {
+    let VLines { positions: file_positions, sorted, has_mtllib } = v_order;
     // Texture paths were resolved (inside the scan's folder) as the libraries were read.
     let texture = match materials {
         Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(std::path::PathBuf::from),
@@ -186,9 +186,6 @@ fn assemble(
     // distinct `v` lines, taken in file order; a vertex shared by groups maps to one line.
     // Sorted keys and a binary search, rather than a hash map of lists: no allocation per
     // vertex.
-    let mut sorted: Vec<([u32; 3], u32)> =
-        file_positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
-    sorted.sort_unstable();
     let mut positions = file_positions;
     let mut used = vec![false; positions.len()];
     let mut mesh = BodyMesh { texture, warnings, ..BodyMesh::default() };
@@ -196,13 +193,19 @@ fn assemble(
     for model in &models {
         let m = &model.mesh;
         let mut touched: Vec<usize> = Vec::new();
+        // The searches in parallel; taking the `v` lines in order is the serial part.
+        let firsts: Vec<usize> = m
+            .positions
+            .par_chunks_exact(3)
+            .map(|c| sorted.partition_point(|(k, _)| *k < bits(Vec3::from_slice(c))))
+            .collect();
         let local: Vec<u32> = m
             .positions
             .chunks_exact(3)
-            .map(|c| {
+            .zip(firsts)
+            .map(|(c, first)| {
                 let p = Vec3::from_slice(c);
                 let key = bits(p);
-                let first = sorted.partition_point(|(k, _)| *k < key);
                 let slot = sorted.get(first).filter(|(k, _)| *k == key).and_then(|_| {
                     let nth = taken.get(first).copied().unwrap_or(0) as usize;
                     let hit = sorted.get(first + nth).filter(|(k, _)| *k == key).map(|(_, i)| *i);
@@ -276,16 +279,28 @@ fn bits(p: Vec3) -> [u32; 3] {
     [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
 }
 
-/// The positions of the file's `v` lines, in order, read as `tobj` reads them, streamed;
-/// and whether the file names a material library.
-fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<(Vec<Vec3>, bool)> {
+/// The file's `v` lines and whether it names a material library.
+struct VLines {
+    /// Their positions, in order, read as `tobj` reads them.
+    positions: Vec<Vec3>,
+    /// Each position's bits beside its line's number, sorted.
+    sorted: Vec<([u32; 3], u32)>,
+    has_mtllib: bool,
+}
+
+/// Reads the file's `v` lines, streamed, and sorts them for [`assemble`]'s search (done
+/// here, beside `tobj`'s parse, which takes longer).
+fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<VLines> {
     let mut positions = Vec::new();
     let mut has_mtllib = false;
     let mut line = Vec::new();
     loop {
         line.clear();
         if reader.read_until(b'\n', &mut line)? == 0 {
-            return Ok((positions, has_mtllib));
+            let mut sorted: Vec<([u32; 3], u32)> =
+                positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
+            sorted.sort_unstable();
+            return Ok(VLines { positions, sorted, has_mtllib });
         }
         let Ok(text) = std::str::from_utf8(&line) else { continue };
         let trimmed = text.trim_start();

@@ -23,6 +23,7 @@ const RAY_OFFSET: Vec2 = Vec2::new(1.234_567e-6, 2.345_678e-6);
 pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<Crossings> {
     let rays: Vec<Vec2> = points.iter().map(|p| Vec2::new(p.x, p.y) + RAY_OFFSET).collect();
     let Some(grid) = Columns::over(&rays) else { return vec![Crossings::default(); points.len()] };
+    let slots = few_rays_slots(&rays, positions, triangles.len());
     // A few runs of triangles per thread, each counting into its own crossings.
     let run = triangles.len().div_ceil(2 * rayon::current_num_threads()).max(1 << 12);
     triangles
@@ -30,6 +31,12 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
         .map(|chunk| {
             let mut counts = vec![Crossings::default(); points.len()];
             for t in chunk {
+                if let Some(slots) = &slots {
+                    let [a, b, c] = t.map(|v| slots[v as usize]);
+                    if a[0] == b[0] && b[0] == c[0] || a[1] == b[1] && b[1] == c[1] {
+                        continue;
+                    }
+                }
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
                 let Some((first, last)) = grid.cells(Vec2::new(lo.x, lo.y), Vec2::new(hi.x, hi.y)) else { continue };
@@ -61,6 +68,38 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                 x
             },
         )
+}
+
+/// At most this many rays are few enough for [`few_rays_slots`].
+const FEW_RAYS: usize = 64;
+
+/// For a few rays against a large surface (the skeleton's joints against a posed body),
+/// per vertex of the surface the number of rays left of it and below it. A triangle whose
+/// corners all have the same number either way spans no ray's x or no ray's y, and is
+/// skipped after reading six small numbers rather than its corners' positions. `None` when
+/// the rays are many: most triangles then span some ray.
+fn few_rays_slots(rays: &[Vec2], positions: &[Vec3], triangles: usize) -> Option<Vec<[u16; 2]>> {
+    if rays.len() > FEW_RAYS || rays.len() * 64 > triangles {
+        return None;
+    }
+    // Padded to whole runs of eight and counted, not searched: no branches, and the
+    // compiler runs eight comparisons at once.
+    let padded = |f: fn(&Vec2) -> f32| {
+        let mut v: Vec<f32> = rays.iter().map(f).collect();
+        v.resize(rays.len().next_multiple_of(8), f32::INFINITY);
+        v
+    };
+    let (xs, ys) = (padded(|r| r.x), padded(|r| r.y));
+    let slot = |edges: &[f32], at: f32| {
+        let mut below = [0u16; 8];
+        for run in edges.chunks_exact(8) {
+            for (b, e) in below.iter_mut().zip(run) {
+                *b += u16::from(*e < at);
+            }
+        }
+        below.iter().sum::<u16>()
+    };
+    Some(positions.par_iter().map(|p| [slot(&xs, p.x), slot(&ys, p.y)]).collect())
 }
 
 /// Whether each of `points` is inside the closed surface of `triangles` by
@@ -241,16 +280,10 @@ mod tests {
         (p, t)
     }
 
-    #[test]
-    fn the_columns_find_every_crossing_a_full_pass_finds() {
-        let (positions, triangles) = cube();
-        // Points in and around the cube, several to a column and some on its faces' lines.
-        let points: Vec<Vec3> = (0..400)
-            .map(|i| Vec3::new(0.013 * (i % 97) as f32 - 0.2, 0.5 - 0.0037 * i as f32, 0.02 * (i % 70) as f32 - 0.4))
-            .chain([Vec3::new(0.5, 0.0, 0.5), Vec3::new(0.0, 0.5, 0.5), Vec3::splat(0.5)])
-            .collect();
-        let got = crossings(&positions, &triangles, &points);
-        for (p, c) in points.iter().zip(&got) {
+    /// Asserts that `got` counts, for each point, the crossings a pass over every triangle
+    /// finds above and below it.
+    fn assert_every_crossing_found(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3], got: &[Crossings]) {
+        for (p, c) in points.iter().zip(got) {
             let q = Vec2::new(p.x, p.y) + RAY_OFFSET;
             let zs: Vec<f32> = triangles
                 .iter()
@@ -262,6 +295,54 @@ mod tests {
             let above = zs.iter().filter(|z| **z > p.z).count() as u32;
             assert_eq!((c.above, c.below), (above, zs.len() as u32 - above), "{p}");
         }
+    }
+
+    #[test]
+    fn few_points_against_a_fine_surface_find_every_crossing() {
+        // A sphere of 64 x 32 quads and 30 points in and around it: few enough points for
+        // the skipping of triangles that span no point's x or y.
+        let (rings, around) = (32usize, 64usize);
+        let mut positions = Vec::new();
+        for r in 0..=rings {
+            let polar = std::f32::consts::PI * r as f32 / rings as f32;
+            for a in 0..around {
+                let azimuth = std::f32::consts::TAU * a as f32 / around as f32;
+                positions.push(Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin()));
+            }
+        }
+        let at = |r: usize, a: usize| (r * around + a % around) as u32;
+        let triangles: Vec<[u32; 3]> = (0..rings)
+            .flat_map(|r| {
+                (0..around).flat_map(move |a| {
+                    [[at(r, a), at(r + 1, a), at(r + 1, a + 1)], [at(r, a), at(r + 1, a + 1), at(r, a + 1)]]
+                })
+            })
+            .collect();
+        let points: Vec<Vec3> = (0..30)
+            .map(|i| Vec3::new(0.071 * i as f32 - 1.1, 0.9 - 0.06 * i as f32, 0.05 * (i % 7) as f32 - 0.15))
+            .collect();
+        assert!(few_rays_slots(
+            &points.iter().map(|p| Vec2::new(p.x, p.y)).collect::<Vec<_>>(),
+            &positions,
+            triangles.len()
+        )
+        .is_some());
+        let got = crossings(&positions, &triangles, &points);
+        assert_every_crossing_found(&positions, &triangles, &points, &got);
+        let inside = got.iter().filter(|c| c.inside_by_parity()).count();
+        assert!(inside > 5 && inside < 30, "{inside} of 30 inside");
+    }
+
+    #[test]
+    fn the_columns_find_every_crossing_a_full_pass_finds() {
+        let (positions, triangles) = cube();
+        // Points in and around the cube, several to a column and some on its faces' lines.
+        let points: Vec<Vec3> = (0..400)
+            .map(|i| Vec3::new(0.013 * (i % 97) as f32 - 0.2, 0.5 - 0.0037 * i as f32, 0.02 * (i % 70) as f32 - 0.4))
+            .chain([Vec3::new(0.5, 0.0, 0.5), Vec3::new(0.0, 0.5, 0.5), Vec3::splat(0.5)])
+            .collect();
+        let got = crossings(&positions, &triangles, &points);
+        assert_every_crossing_found(&positions, &triangles, &points, &got);
         assert!(got.iter().any(Crossings::inside_by_parity) && !got.iter().all(Crossings::inside_by_parity));
         assert!(crossings(&positions, &triangles, &[]).is_empty());
     }

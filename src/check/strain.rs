@@ -7,12 +7,31 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-/// Histogram bin width of `|ln(l / l0)|`: percentiles are exact to this.
-const BIN: f32 = 1e-4;
+/// Mantissa bits of the histogram's key: the strain's bins are `2^-13` of a unit of
+/// `ln(l^2 / l0^2)` wide at most, so percentiles are exact to 6.2e-5 of strain.
+const KEY_BITS: u32 = 13;
 
 /// The largest strain the histogram holds; larger ones count in its last bin (the maximum
 /// is kept exactly).
 const RANGE: f32 = 12.0;
+
+/// The histogram's key of a squared length ratio `q >= 1`: the top bits of its float
+/// representation above those of 1, which grow with `q` (and so with `ln q`) for positive
+/// floats. No logarithm per edge.
+fn key(q: f32) -> usize {
+    ((q.to_bits() >> (23 - KEY_BITS)).saturating_sub(1f32.to_bits() >> (23 - KEY_BITS))) as usize
+}
+
+/// The strain at the upper edge of bin `k`: `ln(l / l0) = ln(q) / 2`.
+fn strain_of_key(k: usize) -> f32 {
+    let bits = ((k as u32 + 1) + (1f32.to_bits() >> (23 - KEY_BITS))) << (23 - KEY_BITS);
+    0.5 * f32::from_bits(bits).ln()
+}
+
+/// Bins of the histogram: every key up to the squared ratio of [`RANGE`].
+fn bins() -> usize {
+    key((2.0 * RANGE).exp()) + 1
+}
 
 /// A triangle collapses when its area falls below this fraction of its rest area.
 pub const COLLAPSE_FRACTION: f32 = 0.25;
@@ -65,6 +84,9 @@ pub struct StrainMeter<'a> {
     /// `targets[offsets[a]..offsets[a + 1]]`: the welded neighbours `b > a` of welded vertex `a`.
     offsets: Vec<u32>,
     targets: Vec<u32>,
+    /// Per triangle, the squared doubled area it collapses below (0 for a triangle with no
+    /// area at rest, which cannot).
+    collapse_below: Vec<f32>,
     collapsed: Vec<bool>,
     histogram: Vec<u32>,
     frames: usize,
@@ -72,9 +94,10 @@ pub struct StrainMeter<'a> {
     worst: Option<(u32, f32)>,
 }
 
-fn area(p: &[Vec3], t: [u32; 3]) -> f32 {
-    let [a, b, c] = t.map(|i| p[i as usize]);
-    0.5 * (b - a).cross(c - a).length()
+/// Twice the area of triangle `t`, squared: no square roots.
+fn doubled_area_squared(p: &[Vec3], t: &[u32; 3]) -> f32 {
+    let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
+    (b - a).cross(c - a).length_squared()
 }
 
 /// Per vertex, the first vertex at the same position (bit for bit).
@@ -142,8 +165,12 @@ impl<'a> StrainMeter<'a> {
             triangles,
             offsets,
             targets,
+            collapse_below: triangles
+                .par_iter()
+                .map(|t| COLLAPSE_FRACTION * COLLAPSE_FRACTION * doubled_area_squared(rest, t))
+                .collect(),
             collapsed: vec![false; triangles.len()],
-            histogram: vec![0; (RANGE / BIN) as usize + 1],
+            histogram: vec![0; bins()],
             frames: 0,
             max: 0.0,
             worst: None,
@@ -166,23 +193,32 @@ impl<'a> StrainMeter<'a> {
             .par_iter()
             .map(|&first| {
                 let mut histogram = vec![0u32; bins];
+                // The largest squared length ratio, folded to at least 1, and its vertex.
                 let (mut max, mut worst) = (0.0f32, 0u32);
                 for a in first..(first + chunk).min(rest.len()) {
+                    let (rest_a, posed_a) = (rest[a], posed[a]);
                     for &b in &targets[offsets[a] as usize..offsets[a + 1] as usize] {
-                        // |ln(l / l0)| = |ln(l^2 / l0^2)| / 2: no square roots.
-                        let l0 = rest[a].distance_squared(rest[b as usize]);
+                        // |ln(l / l0)| = ln(q) / 2 with q = l^2 / l0^2 folded to >= 1: no
+                        // square roots, and the logarithm only at the end, for the bins.
+                        let l0 = rest_a.distance_squared(rest[b as usize]);
                         if l0 <= 0.0 {
                             continue;
                         }
-                        let l = posed[a].distance_squared(posed[b as usize]);
-                        let s = if l > 0.0 { 0.5 * (l / l0).ln().abs() } else { RANGE };
-                        histogram[((s * (1.0 / BIN)) as usize).min(bins - 1)] += 1;
-                        if s > max {
-                            (max, worst) = (s, a as u32);
+                        let l = posed_a.distance_squared(posed[b as usize]);
+                        let q = if l >= l0 {
+                            l / l0
+                        } else if l > 0.0 {
+                            l0 / l
+                        } else {
+                            f32::INFINITY
+                        };
+                        histogram[key(q).min(bins - 1)] += 1;
+                        if q > max {
+                            (max, worst) = (q, a as u32);
                         }
                     }
                 }
-                (histogram, max, worst)
+                (histogram, if max.is_finite() { 0.5 * max.ln() } else { RANGE }, worst)
             })
             .collect();
         for (histogram, max, worst) in parts {
@@ -192,18 +228,13 @@ impl<'a> StrainMeter<'a> {
                 self.worst = Some((worst, time_secs));
             }
         }
-        let (rest, triangles) = (self.rest, self.triangles);
-        // Twice the areas, squared: no square roots.
-        let doubled = |p: &[Vec3], t: &[u32; 3]| {
-            let [a, b, c] = t.map(|i| p[i as usize]);
-            (b - a).cross(c - a).length_squared()
-        };
-        self.collapsed.par_iter_mut().zip(triangles.par_iter()).for_each(|(collapsed, t)| {
-            if !*collapsed {
-                let a0 = doubled(rest, t);
-                *collapsed = a0 > 0.0 && doubled(posed, t) < COLLAPSE_FRACTION * COLLAPSE_FRACTION * a0;
-            }
-        });
+        self.collapsed.par_iter_mut().zip(self.triangles.par_iter().zip(&self.collapse_below)).for_each(
+            |(collapsed, (t, below))| {
+                if !*collapsed {
+                    *collapsed = doubled_area_squared(posed, t) < *below;
+                }
+            },
+        );
     }
 
     /// The figures so far; `region(v)` names the joint that weighs most on vertex `v`.
@@ -215,14 +246,14 @@ impl<'a> StrainMeter<'a> {
             for (i, &c) in self.histogram.iter().enumerate() {
                 seen += u64::from(c);
                 if seen >= rank {
-                    return ((i + 1) as f32 * BIN).min(self.max);
+                    return strain_of_key(i).min(self.max);
                 }
             }
             self.max
         };
         let (p99, p999) = if total == 0 { (0.0, 0.0) } else { (percentile(0.99), percentile(0.999)) };
         // Triangles with two corners at one place are not triangles of the welded mesh.
-        let real: Vec<bool> = self.triangles.iter().map(|t| area(self.rest, *t) > 0.0).collect();
+        let real = self.collapse_below.iter().filter(|b| **b > 0.0).count();
         let collapsed = self.collapsed.iter().filter(|c| **c).count();
         StrainReport {
             edges: self.edges(),
@@ -230,7 +261,7 @@ impl<'a> StrainMeter<'a> {
             p99,
             p999,
             max: self.max,
-            collapsed_share: collapsed as f32 / real.iter().filter(|r| **r).count().max(1) as f32,
+            collapsed_share: collapsed as f32 / real.max(1) as f32,
             worst_joint: self.worst.and_then(|(v, _)| region(v as usize)),
             worst_time_secs: self.worst.map_or(0.0, |w| w.1),
         }
@@ -240,6 +271,17 @@ impl<'a> StrainMeter<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_strain_falls_in_the_bin_just_below_its_upper_edge() {
+        for s in [0.0f32, 1e-5, 3e-4, 0.01, 0.4754, 1.0, 2.5, 7.0, 11.9] {
+            let k = key((2.0 * s).exp());
+            let upper = strain_of_key(k);
+            assert!(upper >= s - 1e-6 && upper - s <= 7e-5, "{s}: bin {k} ends at {upper}");
+            assert!(k == 0 || strain_of_key(k - 1) <= s + 1e-6, "{s}: bin {k} starts above it");
+        }
+        assert_eq!(key((2.0 * RANGE).exp()), bins() - 1);
+    }
 
     #[test]
     fn seam_copies_weld_and_a_stretched_edge_shows() {
@@ -255,7 +297,7 @@ mod tests {
         let r = meter.report(|v| Some(format!("v{v}")));
         // Two edges of ten measurements stretch, from 1 to sqrt(5): ln sqrt(5) = 0.805.
         assert!((r.max - 5f32.sqrt().ln()).abs() < 1e-5, "{r:?}");
-        assert!((r.p99 - r.max).abs() < 2.0 * BIN);
+        assert!((r.p99 - r.max).abs() < 1e-4);
         assert_eq!(r.worst_time_secs, 0.5);
         assert_eq!(r.collapsed_share, 0.0);
         posed[5] = Vec3::new(0.5, 0.5, 0.0);
