@@ -346,7 +346,8 @@ impl<'a> GarmentsInside<'a> {
 pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan: &Plan<'_>) -> Result<CheckReport> {
     let Written { meshes, body_surface } = written;
     let model = check::read(path)?;
-    let file = model.report();
+    // The file's own checks beside the strain meters' construction (mostly serial).
+    let (file, mut meters) = rayon::join(|| model.report(), || model.strain_meters());
     let names: Vec<&str> = model.primitives.iter().map(|p| p.name.as_str()).collect();
     let written: Vec<&str> = meshes.iter().map(|m| m.name.as_str()).collect();
     if names != written {
@@ -357,7 +358,6 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
     }
     let body_surface = body_surface.unwrap_or(&model.primitives[0].triangles);
     let mut worst = vec![0.0f32; meshes.len()];
-    let mut meters = model.strain_meters();
     let stored: Vec<&[Vec3]> = model.primitives.iter().map(|p| p.positions.as_slice()).collect();
     let mut outside =
         OutsideReport { at_rest: joints_outside(&model, stored[0], body_surface, None), frames: Vec::new() };

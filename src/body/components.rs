@@ -1,8 +1,6 @@
 //! Connected components of a mesh, with coincident vertices welded, so that an unwelded
 //! flat-shaded scan is one piece and eyes, teeth, hair and fragments are pieces of their own.
 
-use std::collections::HashMap;
-
 use rayon::prelude::*;
 
 use glam::Vec3;
@@ -112,15 +110,28 @@ pub fn find_components(mesh: &BodyMesh) -> Components {
     for tri in &mesh.triangles {
         pieces[of_vertex[tri[0] as usize] as usize].triangle_count += 1;
     }
-    let mut group_votes: Vec<HashMap<usize, usize>> = vec![HashMap::new(); pieces.len()];
+    // Each piece's group: the one most of its triangles belong to, the first on a tie. A
+    // group's triangles are counted per piece into `tally`, which is cleared behind them.
+    let mut best: Vec<Option<(usize, usize)>> = vec![None; pieces.len()];
+    let mut tally = vec![0usize; pieces.len()];
+    let mut touched: Vec<usize> = Vec::new();
     for (g, group) in mesh.groups.iter().enumerate() {
         for tri in mesh.triangles.iter().skip(group.first_triangle).take(group.triangle_count) {
-            *group_votes[of_vertex[tri[0] as usize] as usize].entry(g).or_default() += 1;
+            let k = of_vertex[tri[0] as usize] as usize;
+            if tally[k] == 0 {
+                touched.push(k);
+            }
+            tally[k] += 1;
+        }
+        for k in touched.drain(..) {
+            if best[k].is_none_or(|(count, _)| tally[k] > count) {
+                best[k] = Some((tally[k], g));
+            }
+            tally[k] = 0;
         }
     }
-    for (piece, votes) in pieces.iter_mut().zip(&group_votes) {
-        let best = votes.iter().max_by_key(|(g, c)| (**c, std::cmp::Reverse(**g)));
-        piece.group = best.map(|(g, _)| mesh.groups[*g].name.clone()).filter(|n| !n.is_empty());
+    for (piece, best) in pieces.iter_mut().zip(&best) {
+        piece.group = best.map(|(_, g)| mesh.groups[g].name.clone()).filter(|n| !n.is_empty());
     }
     // Largest first; the order is total, so the result does not depend on hashing.
     let mut order: Vec<usize> = (0..pieces.len()).collect();

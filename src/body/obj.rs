@@ -25,8 +25,10 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
     let io = |source| Error::Io { path: path.into(), source };
     let open = || std::fs::File::open(path).map(|f| std::io::BufReader::with_capacity(1 << 16, f)).map_err(io);
     // tobj's parse and the pass for the file's own `v` order read the file side by side.
-    let (first, second) = (open()?, open()?);
-    let (loaded, v_order) = rayon::join(move || load(&mut { first }, path), move || v_lines(second));
+    // The chunker reads in blocks of its own.
+    let first = std::fs::File::open(path).map_err(io)?;
+    let second = open()?;
+    let (loaded, v_order) = rayon::join(move || load(first, path), move || v_lines(second));
     let (models, materials, warnings) = match loaded {
         Ok(ok) => ok,
         Err(source) => {
@@ -42,7 +44,7 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
 /// # Errors
 /// As [`read`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
-    let (models, materials, warnings) = load(&mut Cursor::new(bytes), path).map_err(|source| Error::Obj {
+    let (models, materials, warnings) = load(Cursor::new(bytes), path).map_err(|source| Error::Obj {
         path: path.into(),
         line: locate(bytes, source),
         source,
@@ -56,10 +58,10 @@ type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::
 /// The largest material library read, bytes (16 MiB: real ones are a few kilobytes).
 const MAX_MTL_BYTES: u64 = 16 << 20;
 
-fn load(reader: &mut impl std::io::BufRead, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
+fn load(reader: impl std::io::Read, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
     let folder = ScanFolder::of(path);
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let mut chunked = std::io::BufReader::with_capacity(1 << 16, Chunker::new(reader));
+    let mut chunked = Chunker::new(reader, FACES_PER_CHUNK);
     let warnings = std::cell::RefCell::new(Vec::new());
     let (models, materials) =
         tobj::load_obj_buf(&mut chunked, &options, |mtl| load_mtl(&folder, path, mtl, &warnings))?;
@@ -111,51 +113,118 @@ const CHUNK_MARK: char = '\u{1}';
 /// every [`FACES_PER_CHUNK`] faces. `tobj` keeps a whole group's faces in a wide form until
 /// the group ends (about 72 bytes a triangle); cut into pieces, a large single-group scan
 /// needs a fraction of that. [`assemble`] joins the pieces back into their group.
+///
+/// The file is read in blocks and its lines found with `memchr`; the bytes pass through in
+/// runs between the inserted lines, and `tobj` reads them where they lie (`BufRead`).
 struct Chunker<R> {
     inner: R,
-    pending: Vec<u8>,
-    at: usize,
+    faces_per_chunk: usize,
     faces: usize,
     group: String,
-    line: Vec<u8>,
+    /// Bytes read from `inner` and not yet passed on: the start of a line not yet complete.
+    window: Vec<u8>,
+    /// Bytes ready for `tobj`, from `at`.
+    out: Vec<u8>,
+    at: usize,
+    eof: bool,
 }
 
-impl<R: std::io::BufRead> Chunker<R> {
-    fn new(inner: R) -> Self {
-        Chunker { inner, pending: Vec::new(), at: 0, faces: 0, group: String::new(), line: Vec::new() }
+/// Bytes read from the file at a time.
+const BLOCK: usize = 1 << 18;
+
+impl<R: std::io::Read> Chunker<R> {
+    fn new(inner: R, faces_per_chunk: usize) -> Self {
+        Chunker {
+            inner,
+            faces_per_chunk,
+            faces: 0,
+            group: String::new(),
+            window: Vec::with_capacity(2 * BLOCK),
+            out: Vec::with_capacity(2 * BLOCK),
+            at: 0,
+            eof: false,
+        }
     }
-}
 
-impl<R: std::io::BufRead> std::io::Read for Chunker<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        if self.at >= self.pending.len() {
-            self.pending.clear();
-            self.at = 0;
-            let line = &mut self.line;
-            line.clear();
-            if self.inner.read_until(b'\n', line)? == 0 {
-                return Ok(0);
+    /// Reads on until some bytes are ready or the file ends.
+    fn refill(&mut self) -> std::io::Result<()> {
+        self.out.clear();
+        self.at = 0;
+        while self.out.is_empty() {
+            if self.eof {
+                // The last line, without its line break.
+                let rest = std::mem::take(&mut self.window);
+                self.pass_lines(&rest);
+                return Ok(());
             }
-            let trimmed = line.trim_ascii_start();
+            let filled = self.window.len();
+            self.window.resize(filled + BLOCK, 0);
+            let read = self.inner.read(self.window.get_mut(filled..).unwrap_or_default());
+            self.window.truncate(filled + *read.as_ref().unwrap_or(&0));
+            let n = match read {
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            };
+            self.eof = n == 0;
+            if let Some(last) = memchr::memrchr(b'\n', self.window.get(filled..).unwrap_or_default()) {
+                let complete: Vec<u8> = self.window.drain(..=filled + last).collect();
+                self.pass_lines(&complete);
+            }
+        }
+        Ok(())
+    }
+
+    /// Passes whole lines on, with a group line before each face past the chunk's count,
+    /// noting each `o` or `g` line's name.
+    fn pass_lines(&mut self, lines: &[u8]) {
+        let mut run_start = 0;
+        let mut line_start = 0;
+        let span = |from: usize, to: usize| lines.get(from..to).unwrap_or_default();
+        while line_start < lines.len() {
+            let line_end =
+                memchr::memchr(b'\n', span(line_start, lines.len())).map_or(lines.len(), |i| line_start + i + 1);
+            let trimmed = span(line_start, line_end).trim_ascii_start();
             if trimmed.starts_with(b"f ") || trimmed.starts_with(b"f\t") {
                 self.faces += 1;
-                if self.faces > FACES_PER_CHUNK {
+                if self.faces > self.faces_per_chunk {
                     self.faces = 1;
-                    self.pending.extend_from_slice(format!("g {CHUNK_MARK}{}\n", self.group).as_bytes());
+                    self.out.extend_from_slice(span(run_start, line_start));
+                    run_start = line_start;
+                    self.out.extend_from_slice(format!("g {CHUNK_MARK}{}\n", self.group).as_bytes());
                 }
             } else if let Some(name) = trimmed.strip_prefix(b"o ").or_else(|| trimmed.strip_prefix(b"g ")) {
                 self.group = String::from_utf8_lossy(name).trim().to_owned();
                 self.faces = 0;
             }
-            self.pending.extend_from_slice(line);
+            line_start = line_end;
         }
-        let rest = self.pending.get(self.at..).unwrap_or_default();
-        let n = buf.len().min(rest.len());
-        if let (Some(to), Some(from)) = (buf.get_mut(..n), rest.get(..n)) {
+        self.out.extend_from_slice(span(run_start, lines.len()));
+    }
+}
+
+impl<R: std::io::Read> std::io::Read for Chunker<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let ready = std::io::BufRead::fill_buf(self)?;
+        let n = buf.len().min(ready.len());
+        if let (Some(to), Some(from)) = (buf.get_mut(..n), ready.get(..n)) {
             to.copy_from_slice(from);
         }
-        self.at += n;
+        std::io::BufRead::consume(self, n);
         Ok(n)
+    }
+}
+
+impl<R: std::io::Read> std::io::BufRead for Chunker<R> {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        if self.at >= self.out.len() {
+            self.refill()?;
+        }
+        Ok(self.out.get(self.at..).unwrap_or_default())
+    }
+
+    fn consume(&mut self, amount: usize) {
+        self.at = (self.at + amount).min(self.out.len());
     }
 }
 
@@ -193,28 +262,41 @@ fn assemble(
     for model in &models {
         let m = &model.mesh;
         let mut touched: Vec<usize> = Vec::new();
-        // The searches in parallel; taking the `v` lines in order is the serial part.
-        let firsts: Vec<usize> = m
+        // The searches in parallel, each giving its line when one `v` line has that
+        // position; taking lines in order among several at one position is the serial part.
+        let found: Vec<Found> = m
             .positions
             .par_chunks_exact(3)
-            .map(|c| sorted.partition_point(|(k, _)| *k < bits(Vec3::from_slice(c))))
+            .map(|c| {
+                let key = bits(Vec3::from_slice(c));
+                let first = sorted.partition_point(|(k, _)| *k < key);
+                let at = |i: usize| sorted.get(i).filter(|(k, _)| *k == key);
+                match (at(first), at(first + 1)) {
+                    (None, _) => Found::Missing,
+                    (Some((_, line)), None) => Found::Line(*line),
+                    (Some(_), Some(_)) => Found::Several(first),
+                }
+            })
             .collect();
         let local: Vec<u32> = m
             .positions
             .chunks_exact(3)
-            .zip(firsts)
-            .map(|(c, first)| {
+            .zip(found)
+            .map(|(c, found)| {
                 let p = Vec3::from_slice(c);
-                let key = bits(p);
-                let slot = sorted.get(first).filter(|(k, _)| *k == key).and_then(|_| {
-                    let nth = taken.get(first).copied().unwrap_or(0) as usize;
-                    let hit = sorted.get(first + nth).filter(|(k, _)| *k == key).map(|(_, i)| *i);
-                    if let Some(t) = taken.get_mut(first) {
-                        *t += 1;
-                        touched.push(first);
+                let slot = match found {
+                    Found::Missing => None,
+                    Found::Line(line) => Some(line),
+                    Found::Several(first) => {
+                        let nth = taken.get(first).copied().unwrap_or(0) as usize;
+                        let hit = sorted.get(first + nth).filter(|(k, _)| *k == bits(p)).map(|(_, i)| *i);
+                        if let Some(t) = taken.get_mut(first) {
+                            *t += 1;
+                            touched.push(first);
+                        }
+                        hit
                     }
-                    hit
-                });
+                };
                 let index = slot.unwrap_or_else(|| {
                     positions.push(p);
                     used.push(false);
@@ -268,6 +350,17 @@ fn assemble(
     mesh.split_vertices = count_splits(&mesh);
     mesh.sanity_check(path)?;
     Ok(mesh)
+}
+
+/// Where a position of `tobj`'s is among the file's sorted `v` lines.
+#[derive(Clone, Copy)]
+enum Found {
+    /// At no line's position.
+    Missing,
+    /// At this line's position alone.
+    Line(u32),
+    /// At the position of several lines, the first of them at this place in the sorted list.
+    Several(usize),
 }
 
 /// The three indices of a triangle from a chunk of three.
@@ -383,4 +476,45 @@ fn locate(bytes: &[u8], err: tobj::LoadError) -> Option<usize> {
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Read;
+
+    use super::*;
+
+    /// A reader that gives at most `step` bytes a call.
+    struct Trickle<'a> {
+        bytes: &'a [u8],
+        step: usize,
+    }
+
+    impl Read for Trickle<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = self.step.min(buf.len()).min(self.bytes.len());
+            let (now, rest) = self.bytes.split_at(n);
+            buf.get_mut(..n).unwrap_or_default().copy_from_slice(now);
+            self.bytes = rest;
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn the_chunker_adds_a_group_line_every_few_faces_wherever_reads_end() {
+        let obj =
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n  f 1 2 3\r\nf\t1 2 3\ng legs \nf 1 2 3\nf 1 2 3\n\nf 1 2 3\nf 1 2 3";
+        let m = CHUNK_MARK;
+        let want = format!(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n  f 1 2 3\r\ng {m}\nf\t1 2 3\ng legs \nf 1 2 3\nf 1 2 3\n\ng {m}legs\n\
+             f 1 2 3\nf 1 2 3"
+        );
+        for step in [1, 2, 3, 7, 64, 1 << 20] {
+            let mut got = String::new();
+            Chunker::new(Trickle { bytes: obj.as_bytes(), step }, 2)
+                .read_to_string(&mut got)
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(got, want, "reads of {step} bytes");
+        }
+    }
 }

@@ -104,22 +104,49 @@ pub fn section<'a>(
     tris: impl IntoIterator<Item = &'a [u32; 3]>,
     plane: Plane,
 ) -> Section {
-    sections(positions, weld, tris, &[plane]).pop().unwrap_or(Section { plane, contours: Vec::new() })
+    let (segments, ends) = cut(positions, weld, tris, &[plane]).pop().unwrap_or_default();
+    Section { plane, contours: join(&segments, &ends) }
 }
 
-/// Cuts the triangles by several planes in one pass over them.
-pub fn sections<'a>(
+/// Cuts the triangles by several planes, runs of them in parallel. The runs' segments are
+/// joined in the triangles' order, so the sections are those of one pass.
+pub fn sections(positions: &[Vec3], weld: &[u32], tris: &[[u32; 3]], planes: &[Plane]) -> Vec<Section> {
+    let run = (tris.len() / (4 * rayon::current_num_threads().max(1))).max(1 << 14);
+    sections_in_runs(positions, weld, tris, planes, run)
+}
+
+fn sections_in_runs(positions: &[Vec3], weld: &[u32], tris: &[[u32; 3]], planes: &[Plane], run: usize) -> Vec<Section> {
+    let runs: Vec<Vec<Cuts>> = tris.par_chunks(run).map(|r| cut(positions, weld, r, planes)).collect();
+    planes
+        .iter()
+        .enumerate()
+        .map(|(k, plane)| {
+            let (mut segments, mut ends) = (Vec::new(), Vec::new());
+            for r in &runs {
+                segments.extend_from_slice(&r[k].0);
+                ends.extend_from_slice(&r[k].1);
+            }
+            Section { plane: *plane, contours: join(&segments, &ends) }
+        })
+        .collect()
+}
+
+/// One plane's cuts: the segments in the plane, and the welded edges each segment's two
+/// ends lie on.
+type Cuts = (Vec<(Vec2, Vec2)>, Vec<(u64, u64)>);
+
+/// The cuts of the triangles by each plane.
+fn cut<'a>(
     positions: &[Vec3],
     weld: &[u32],
     tris: impl IntoIterator<Item = &'a [u32; 3]>,
     planes: &[Plane],
-) -> Vec<Section> {
-    let mut segments: Vec<Vec<(Vec2, Vec2)>> = vec![Vec::new(); planes.len()];
-    let mut ends: Vec<Vec<(u64, u64)>> = vec![Vec::new(); planes.len()];
+) -> Vec<Cuts> {
+    let mut cuts: Vec<Cuts> = vec![Cuts::default(); planes.len()];
     for tri in tris {
         let p = tri.map(|i| positions[i as usize]);
         let w = tri.map(|i| weld[i as usize]);
-        for (k, plane) in planes.iter().enumerate() {
+        for (plane, (segments, ends)) in planes.iter().zip(&mut cuts) {
             let d = p.map(|q| (q - plane.origin).dot(plane.normal));
             let mut hits: [(u64, Vec2); 2] = [(0, Vec2::ZERO); 2];
             let mut n = 0;
@@ -132,16 +159,12 @@ pub fn sections<'a>(
                 }
             }
             if n == 2 {
-                segments[k].push((hits[0].1, hits[1].1));
-                ends[k].push((hits[0].0, hits[1].0));
+                segments.push((hits[0].1, hits[1].1));
+                ends.push((hits[0].0, hits[1].0));
             }
         }
     }
-    planes
-        .iter()
-        .zip(segments.iter().zip(&ends))
-        .map(|(plane, (segments, ends))| Section { plane: *plane, contours: join(segments, ends) })
-        .collect()
+    cuts
 }
 
 /// Joins segments that share an edge into contours. Sorting the segments' edge keys puts the
@@ -235,6 +258,27 @@ mod tests {
             assert_eq!(s.contours.len(), 2);
             let direct = section(&p, &weld, &t, s.plane);
             assert_eq!(direct, s);
+        }
+    }
+
+    #[test]
+    fn sections_cut_in_runs_match_one_pass() {
+        // 300 boxes side by side, 3600 triangles, cut in runs of 16 boxes' worth at most.
+        let (box_p, box_t) = cube();
+        let (mut p, mut t) = (Vec::new(), Vec::new());
+        for k in 0..300u32 {
+            let n = p.len() as u32;
+            p.extend(box_p.iter().map(|q| *q * Vec3::new(0.3, 1.0 + 0.001 * k as f32, 1.0) + Vec3::X * k as f32));
+            t.extend(box_t.iter().map(|tri| tri.map(|i| i + n)));
+        }
+        let weld: Vec<u32> = (0..p.len() as u32).collect();
+        let planes =
+            [Plane::horizontal(0.5), Plane::horizontal(0.999), Plane::across(Vec3::new(40.1, 0.5, 0.5), Vec3::X)];
+        let cut_in_runs = sections_in_runs(&p, &weld, &t, &planes, 192);
+        assert_eq!(cut_in_runs[0].contours.len(), 300);
+        assert_eq!(cut_in_runs[2].contours.len(), 1);
+        for s in &cut_in_runs {
+            assert_eq!(*s, section(&p, &weld, &t, s.plane));
         }
     }
 }

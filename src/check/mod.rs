@@ -169,16 +169,26 @@ pub fn read(path: &Path) -> Result<Model> {
             let name = if k == 0 { mesh_name } else { format!("{mesh_name} #{k}") };
             let reader = primitive.reader(get);
             let missing = |what: &'static str| bad(path, what, format!("none in {name}"));
-            // The reader gives none for an accessor that does not fit its buffer, too.
-            let positions: Vec<Vec3> = reader
-                .read_positions()
-                .ok_or_else(|| missing("POSITION that fits its buffer"))?
-                .map(Vec3::from_array)
-                .collect();
-            let joints: Vec<[u16; 4]> =
-                reader.read_joints(0).ok_or_else(|| missing("JOINTS_0 that fits its buffer"))?.into_u16().collect();
-            let weights: Vec<[f32; 4]> =
-                reader.read_weights(0).ok_or_else(|| missing("WEIGHTS_0 that fits its buffer"))?.into_f32().collect();
+            // The four arrays read side by side. The reader gives none for an accessor that
+            // does not fit its buffer, too.
+            let vertices = primitive.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
+            let ((positions, joints), (weights, triangles)) = rayon::join(
+                || {
+                    rayon::join(
+                        || reader.read_positions().map(|p| p.map(Vec3::from_array).collect::<Vec<_>>()),
+                        || reader.read_joints(0).map(|j| j.into_u16().collect::<Vec<_>>()),
+                    )
+                },
+                || {
+                    rayon::join(
+                        || reader.read_weights(0).map(|w| w.into_f32().collect::<Vec<_>>()),
+                        || triangles(&primitive, &reader, vertices),
+                    )
+                },
+            );
+            let positions = positions.ok_or_else(|| missing("POSITION that fits its buffer"))?;
+            let joints = joints.ok_or_else(|| missing("JOINTS_0 that fits its buffer"))?;
+            let weights = weights.ok_or_else(|| missing("WEIGHTS_0 that fits its buffer"))?;
             if joints.len() != positions.len() || weights.len() != positions.len() {
                 return Err(bad(
                     path,
@@ -210,7 +220,8 @@ pub fn read(path: &Path) -> Result<Model> {
                     format!("{j:?} at vertex {i} of {name}, whose skin has {joint_count}"),
                 ));
             }
-            let triangles = triangles(&primitive, &reader, positions.len())
+            let triangles = triangles
+                .filter(|_| vertices == positions.len())
                 .ok_or_else(|| bad(path, "triangle indices within the vertices", format!("others in {name}")))?;
             primitives.push(Primitive { name, positions, triangles, joints, weights, skin: skin.index() });
         }
@@ -238,17 +249,21 @@ where
     if primitive.mode() != gltf::mesh::Mode::Triangles {
         return Some(Vec::new());
     }
-    let mut indices: Box<dyn Iterator<Item = u32>> = match reader.read_indices() {
-        Some(indices) => Box::new(indices.into_u32()),
-        None => Box::new(0..vertices as u32),
+    let triangles = match reader.read_indices() {
+        Some(indices) => in_threes(indices.into_u32()),
+        None => in_threes(0..vertices as u32),
     };
-    // Straight into triangles: a copy of a million-vertex body's indices as one flat list
-    // would be a fifth of the file again at the check's peak.
+    triangles.iter().flatten().all(|&i| (i as usize) < vertices).then_some(triangles)
+}
+
+/// Indices straight into triangles: a copy of a million-vertex body's indices as one flat
+/// list would be a fifth of the file again at the check's peak.
+fn in_threes(mut indices: impl Iterator<Item = u32>) -> Vec<[u32; 3]> {
     let mut triangles = Vec::with_capacity(indices.size_hint().0 / 3);
     while let (Some(a), Some(b), Some(c)) = (indices.next(), indices.next(), indices.next()) {
         triangles.push([a, b, c]);
     }
-    triangles.iter().flatten().all(|&i| (i as usize) < vertices).then_some(triangles)
+    triangles
 }
 
 impl Model {

@@ -5,6 +5,8 @@
 
 use glam::Vec3;
 use rayon::prelude::*;
+
+use crate::bins::Bins;
 use serde::Serialize;
 
 /// Mantissa bits of the histogram's key: the strain's bins are `2^-13` of a unit of
@@ -115,51 +117,64 @@ fn weld(positions: &[Vec3]) -> Vec<u32> {
     welded
 }
 
+/// The welded mesh's edges as each welded vertex's sorted list of higher-numbered
+/// neighbours: `(offsets, targets)`, vertex `a`'s list being
+/// `targets[offsets[a]..offsets[a + 1]]`. Each half of the triangles is binned by vertex on
+/// its own thread, then runs of vertices merge their two lists, in parallel.
+fn adjacency(welded: &[u32], triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
+    let n = welded.len();
+    let binned = |triangles: &[[u32; 3]]| {
+        Bins::new(n, |push| {
+            for t in triangles {
+                let w = t.map(|i| welded[i as usize]);
+                for (a, b) in [(w[0], w[1]), (w[1], w[2]), (w[2], w[0])] {
+                    if a != b {
+                        push(a.max(b), a.min(b) as usize);
+                    }
+                }
+            }
+        })
+    };
+    let (first, second) = triangles.split_at(triangles.len() / 2);
+    let (first, second) = rayon::join(|| binned(first), || binned(second));
+    let run = (n / (4 * rayon::current_num_threads().max(1))).max(4096);
+    let runs: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+        .step_by(run)
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|&start| {
+            let (mut counts, mut targets, mut list) = (Vec::new(), Vec::new(), Vec::new());
+            for a in start..(start + run).min(n) {
+                list.clear();
+                list.extend_from_slice(first.cell(a));
+                list.extend_from_slice(second.cell(a));
+                list.sort_unstable();
+                list.dedup();
+                counts.push(list.len() as u32);
+                targets.extend_from_slice(&list);
+            }
+            (counts, targets)
+        })
+        .collect();
+    drop((first, second));
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    for (counts, _) in &runs {
+        for c in counts {
+            offsets.push(offsets[offsets.len() - 1] + c);
+        }
+    }
+    let mut targets = Vec::with_capacity(offsets[n] as usize);
+    for (_, t) in runs {
+        targets.extend_from_slice(&t);
+    }
+    (offsets, targets)
+}
+
 impl<'a> StrainMeter<'a> {
     /// The meter of the mesh `rest` (positions as stored) and `triangles`.
     pub fn new(rest: &'a [Vec3], triangles: &'a [[u32; 3]]) -> StrainMeter<'a> {
-        let welded = weld(rest);
-        let n = rest.len();
-        let edges = || {
-            triangles.iter().flat_map(|t| {
-                let w = t.map(|i| welded[i as usize]);
-                [0, 1, 2].map(|k| (w[k].min(w[(k + 1) % 3]), w[k].max(w[(k + 1) % 3])))
-            })
-        };
-        let mut offsets = vec![0u32; n + 1];
-        for (a, b) in edges().filter(|(a, b)| a != b) {
-            offsets[a as usize + 1] += 1;
-            let _ = b;
-        }
-        for i in 0..n {
-            offsets[i + 1] += offsets[i];
-        }
-        let mut fill = offsets.clone();
-        let mut targets = vec![0u32; offsets[n] as usize];
-        for (a, b) in edges().filter(|(a, b)| a != b) {
-            targets[fill[a as usize] as usize] = b;
-            fill[a as usize] += 1;
-        }
-        drop(fill);
-        // Each vertex's list sorted and its repeats dropped, compacted in place.
-        let mut write = 0usize;
-        for a in 0..n {
-            let (start, end) = (offsets[a] as usize, offsets[a + 1] as usize);
-            targets[start..end].sort_unstable();
-            offsets[a] = write as u32;
-            let mut last = None;
-            for k in start..end {
-                let b = targets[k];
-                if last != Some(b) {
-                    targets[write] = b;
-                    write += 1;
-                    last = Some(b);
-                }
-            }
-        }
-        offsets[n] = write as u32;
-        targets.truncate(write);
-        targets.shrink_to_fit();
+        let (offsets, targets) = adjacency(&weld(rest), triangles);
         StrainMeter {
             rest,
             triangles,
@@ -195,6 +210,8 @@ impl<'a> StrainMeter<'a> {
                 let mut histogram = vec![0u32; bins];
                 // The largest squared length ratio, folded to at least 1, and its vertex.
                 let (mut max, mut worst) = (0.0f32, 0u32);
+                // The highest bin counted: the merge reads no further.
+                let mut top = 0usize;
                 for a in first..(first + chunk).min(rest.len()) {
                     let (rest_a, posed_a) = (rest[a], posed[a]);
                     for &b in &targets[offsets[a] as usize..offsets[a + 1] as usize] {
@@ -212,12 +229,15 @@ impl<'a> StrainMeter<'a> {
                         } else {
                             f32::INFINITY
                         };
-                        histogram[key(q).min(bins - 1)] += 1;
+                        let k = key(q).min(bins - 1);
+                        histogram[k] += 1;
+                        top = top.max(k);
                         if q > max {
                             (max, worst) = (q, a as u32);
                         }
                     }
                 }
+                histogram.truncate(top + 1);
                 (histogram, if max.is_finite() { 0.5 * max.ln() } else { RANGE }, worst)
             })
             .collect();

@@ -34,6 +34,10 @@ pub fn split_vertices(mesh: &BodyMesh) -> (Vec<Corner>, Vec<[u32; 3]>) {
     let none = [u32::MAX; 3];
     let mut vertices: Vec<Corner> =
         (0..mesh.positions.len() as u32).map(|p| Corner { position: p, uv: u32::MAX, normal: u32::MAX }).collect();
+    if mesh.triangle_texcoords.is_empty() && mesh.triangle_normals.is_empty() {
+        // No UVs or normals: no seams, each position is one vertex.
+        return (vertices, mesh.triangles.clone());
+    }
     let mut first_set = vec![false; mesh.positions.len()];
     let mut copies: HashMap<Corner, u32> = HashMap::new();
     let triangles = mesh

@@ -366,7 +366,7 @@ impl Arm {
         f: f32,
     ) -> Option<(Plane, Contour)> {
         let plane = Plane::across(from.lerp(to, f), to - from);
-        let s = slice::section(positions, weld, &self.triangles, plane);
+        let s = slice::sections(positions, weld, &self.triangles, &[plane]).pop()?;
         let c = s.contours.into_iter().min_by(|a, b| a.centre().length().total_cmp(&b.centre().length()))?;
         Some((plane, c))
     }

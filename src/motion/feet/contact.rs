@@ -177,8 +177,9 @@ pub fn sliding(sole: &Sole, skinning: &[Vec<Mat4>], contact: &[bool], dt: f64) -
     out.mean_height_m = if frames == 0 { 0.0 } else { sum / frames as f32 };
     if !speeds.is_empty() {
         out.mean_speed_m_s = speeds.iter().sum::<f32>() / speeds.len() as f32;
-        speeds.sort_by(f32::total_cmp);
-        out.p95_speed_m_s = speeds[(speeds.len() - 1) * 95 / 100];
+        // The element a sort would put at the 95th percentile, without the sort.
+        let rank = (speeds.len() - 1) * 95 / 100;
+        out.p95_speed_m_s = *speeds.select_nth_unstable_by(rank, f32::total_cmp).1;
     }
     out
 }
