@@ -2,9 +2,9 @@
 //! (`$BVH2GLTF_CORPUS/motions/biovision_boxing_toes.bvh`; without the corpus a generated
 //! 30-second dance). Prints each stage's time beside the time `tobj` alone takes to load the
 //! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
-//! `cargo bench --bench convert`. Both sides are the best of three runs. Targets: the whole
-//! conversion within 3 times the `tobj` load, the weights stage within half of it; peak heap
-//! within 3 times the output file. Then the same body dressed in generated trousers of 100k
+//! `cargo bench --bench convert`. Both sides are the best of three runs, each conversion
+//! writing a new output file. Targets: the whole conversion within 3 times the `tobj` load,
+//! the weights stage within half of it; peak heap within 3 times the output file. Then the same body dressed in generated trousers of 100k
 //! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files: the same
 //! 3x target. Between the two, the motion stages once (`--feet lock --max-error-mm 1`), with
 //! the time of locking the feet and of reducing the keys.
@@ -149,6 +149,9 @@ type Run = (f64, bvh2gltf::convert::Conversion, Vec<(String, usize)>, usize);
 fn best_of_three(options: &Options) -> Run {
     let mut best: Option<Run> = None;
     for _ in 0..3 {
+        // Each run writes a new file, as a first conversion does: replacing the last run's
+        // output would add the filesystem's freeing of it (some 50 ms for 71 MB here).
+        let _ = std::fs::remove_file(&options.out);
         let base = LIVE.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);
         let start = Instant::now();

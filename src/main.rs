@@ -16,7 +16,7 @@ use bvh2gltf::space::{SignedAxis, Units};
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// The body scan (OBJ).
+    /// The body scan: OBJ, PLY, STL, glTF or GLB (told apart by their content).
     #[arg(required = true)]
     scan: Option<PathBuf>,
     /// The motion capture (BVH).
@@ -122,7 +122,7 @@ enum Command {
     },
     /// Measure a body scan: units, axes, pose, landmarks and the body skeleton.
     Measure {
-        /// The body scan (OBJ).
+        /// The body scan: OBJ, PLY, STL, glTF or GLB (told apart by their content).
         scan: PathBuf,
         /// Print JSON instead of text.
         #[arg(long)]

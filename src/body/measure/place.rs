@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 
 use super::girdle::{self, Pelvis};
 use super::{fraction, none_found, to_3d, Found, JointSource, Measurements, Part};
@@ -339,11 +340,12 @@ struct Arm {
 
 impl Arm {
     fn new(positions: &[Vec3], triangles: &[[u32; 3]], parts: &[Option<Part>], part: Part) -> Option<Arm> {
-        let vertices: Vec<u32> = (0..positions.len() as u32).filter(|&v| parts[v as usize] == Some(part)).collect();
+        let vertices: Vec<u32> =
+            (0..positions.len() as u32).into_par_iter().filter(|&v| parts[v as usize] == Some(part)).collect();
         // Triangles with any vertex on the arm: a low-poly arm may be a few long faces whose
         // shoulder ends lie on the torso.
         let triangles: Vec<[u32; 3]> =
-            triangles.iter().filter(|t| t.iter().any(|&v| parts[v as usize] == Some(part))).copied().collect();
+            triangles.par_iter().filter(|t| t.iter().any(|&v| parts[v as usize] == Some(part))).copied().collect();
         (vertices.len() >= 8 && !triangles.is_empty()).then_some(Arm { vertices, triangles })
     }
 
