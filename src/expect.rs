@@ -389,14 +389,15 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
         }
         let skinning = expected.skinning(f);
         for ((mesh, got), worst) in meshes.iter().zip(&theirs).zip(&mut worst) {
+            // Squared distances, one square root for the largest.
             let frame_worst = mesh
                 .positions
                 .par_iter()
                 .zip(&mesh.influences)
                 .zip(got)
-                .map(|((p, inf), got)| inf.skin_point(*p, &skinning).distance(*got))
+                .map(|((p, inf), got)| inf.skin_point(*p, &skinning).distance_squared(*got))
                 .reduce(|| 0.0, f32::max);
-            *worst = worst.max(frame_worst);
+            *worst = worst.max(frame_worst.sqrt());
         }
     }
     let max = worst.iter().copied().fold(0.0, f32::max);

@@ -57,6 +57,8 @@ pub mod skin;
 pub mod space;
 /// Generated inputs with known truth: a dancing humanoid BVH.
 pub mod synth;
+/// Coincident vertices: per position, the first one bit for bit the same (a leaf).
+pub mod weld;
 
 pub use error::{Error, Location, Result};
 

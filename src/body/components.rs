@@ -1,8 +1,6 @@
 //! Connected components of a mesh, with coincident vertices welded, so that an unwelded
 //! flat-shaded scan is one piece and eyes, teeth, hair and fragments are pieces of their own.
 
-use rayon::prelude::*;
-
 use glam::Vec3;
 
 use super::BodyMesh;
@@ -49,25 +47,15 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// Welds coincident vertices and finds the connected pieces.
+/// Welds coincident vertices (the reader's weld when it has one) and finds the connected
+/// pieces.
 // Long: weld, union-find and the per-piece summary share the same index tables.
 pub fn find_components(mesh: &BodyMesh) -> Components {
     let n = mesh.positions.len();
-    // Sorting by position (then index) puts coincident vertices side by side; each takes the
-    // first of its run.
-    let mut order: Vec<([u32; 3], u32)> = mesh
-        .positions
-        .par_iter()
-        .enumerate()
-        .map(|(i, p)| ([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()], i as u32))
-        .collect();
-    order.par_sort_unstable();
-    let mut weld: Vec<u32> = (0..n as u32).collect();
-    for pair in order.windows(2) {
-        if pair[0].0 == pair[1].0 {
-            weld[pair[1].1 as usize] = weld[pair[0].1 as usize];
-        }
-    }
+    let weld = match &mesh.weld {
+        Some(weld) if weld.len() == n => weld.clone(),
+        _ => crate::weld::weld(&mesh.positions),
+    };
     let mut parent: Vec<u32> = (0..n as u32).collect();
     for tri in &mesh.triangles {
         let a = find(&mut parent, weld[tri[0] as usize]);

@@ -67,6 +67,9 @@ pub struct BodyMesh {
     pub unreferenced_vertices: usize,
     /// Extra vertices a single-index mesh needs for UV and normal seams.
     pub split_vertices: usize,
+    /// Per position, the first position bit for bit the same, when the reader found it on
+    /// the way (the OBJ reader sorts the positions anyway); `None` to find it when needed.
+    pub weld: Option<Vec<u32>>,
     /// Oddities the reader accepted.
     pub warnings: Vec<String>,
 }

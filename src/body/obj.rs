@@ -238,7 +238,7 @@ fn assemble(
     v_order: VLines,
     path: &Path,
 ) -> Result<BodyMesh> {
-    let VLines { positions: file_positions, sorted, has_mtllib } = v_order;
+    let VLines { positions: file_positions, sorted, weld, has_mtllib } = v_order;
     // Texture paths were resolved (inside the scan's folder) as the libraries were read.
     let texture = match materials {
         Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(std::path::PathBuf::from),
@@ -346,6 +346,8 @@ fn assemble(
         mesh.triangle_normals.resize(mesh.triangles.len(), [u32::MAX; 3]);
     }
     mesh.unreferenced_vertices = used.iter().filter(|u| !**u).count();
+    // Positions `tobj` had that no `v` line has (none in a well-formed file) are not in it.
+    mesh.weld = (weld.len() == positions.len()).then_some(weld);
     mesh.positions = positions;
     mesh.split_vertices = count_splits(&mesh);
     mesh.sanity_check(path)?;
@@ -378,11 +380,13 @@ struct VLines {
     positions: Vec<Vec3>,
     /// Each position's bits beside its line's number, sorted.
     sorted: Vec<([u32; 3], u32)>,
+    /// Per line, the first line at the same position, bit for bit.
+    weld: Vec<u32>,
     has_mtllib: bool,
 }
 
-/// Reads the file's `v` lines, streamed, and sorts them for [`assemble`]'s search (done
-/// here, beside `tobj`'s parse, which takes longer).
+/// Reads the file's `v` lines, streamed, sorts them for [`assemble`]'s search and welds
+/// them (done here, beside `tobj`'s parse, which takes longer).
 fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<VLines> {
     let mut positions = Vec::new();
     let mut has_mtllib = false;
@@ -393,7 +397,15 @@ fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<VLines> {
             let mut sorted: Vec<([u32; 3], u32)> =
                 positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
             sorted.sort_unstable();
-            return Ok(VLines { positions, sorted, has_mtllib });
+            let mut weld = vec![0u32; positions.len()];
+            for run in sorted.chunk_by(|a, b| a.0 == b.0) {
+                for &(_, line) in run {
+                    if let (Some(w), Some(first)) = (weld.get_mut(line as usize), run.first()) {
+                        *w = first.1;
+                    }
+                }
+            }
+            return Ok(VLines { positions, sorted, weld, has_mtllib });
         }
         let Ok(text) = std::str::from_utf8(&line) else { continue };
         let trimmed = text.trim_start();
@@ -498,6 +510,14 @@ mod tests {
             self.bytes = rest;
             Ok(n)
         }
+    }
+
+    #[test]
+    fn the_reader_welds_repeated_positions_as_the_sort_does() {
+        let obj = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 0 0\nv 0 0 1\nv 0 1 0\nf 1 2 3\nf 4 5 6\n";
+        let mesh = parse(obj, Path::new("two.obj")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(mesh.weld.as_deref(), Some(&crate::weld::weld(&mesh.positions)[..]));
+        assert_eq!(mesh.weld, Some(vec![0, 1, 2, 1, 4, 2]));
     }
 
     #[test]

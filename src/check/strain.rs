@@ -102,21 +102,6 @@ fn doubled_area_squared(p: &[Vec3], t: &[u32; 3]) -> f32 {
     (b - a).cross(c - a).length_squared()
 }
 
-/// Per vertex, the first vertex at the same position (bit for bit).
-fn weld(positions: &[Vec3]) -> Vec<u32> {
-    // The keys beside their vertex numbers, so that sorting reads memory in order.
-    let mut keyed: Vec<([u32; 3], u32)> =
-        positions.par_iter().enumerate().map(|(i, p)| (p.to_array().map(f32::to_bits), i as u32)).collect();
-    keyed.par_sort_unstable();
-    let mut welded = vec![0u32; positions.len()];
-    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
-        for &(_, i) in run {
-            welded[i as usize] = run[0].1;
-        }
-    }
-    welded
-}
-
 /// The welded mesh's edges as each welded vertex's sorted list of higher-numbered
 /// neighbours: `(offsets, targets)`, vertex `a`'s list being
 /// `targets[offsets[a]..offsets[a + 1]]`. Each half of the triangles is binned by vertex on
@@ -174,7 +159,7 @@ fn adjacency(welded: &[u32], triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
 impl<'a> StrainMeter<'a> {
     /// The meter of the mesh `rest` (positions as stored) and `triangles`.
     pub fn new(rest: &'a [Vec3], triangles: &'a [[u32; 3]]) -> StrainMeter<'a> {
-        let (offsets, targets) = adjacency(&weld(rest), triangles);
+        let (offsets, targets) = adjacency(&crate::weld::weld(rest), triangles);
         StrainMeter {
             rest,
             triangles,
