@@ -6,7 +6,9 @@
 //! The points are binned into a grid of columns over their footprint on the x-y plane and
 //! the surface's triangles are passed over once, each meeting the points of the columns it
 //! covers: no grid over the surface is built, so testing a garment against a million-vertex
-//! body posed at a frame costs one pass over the body's triangles.
+//! body posed at a frame costs one pass over the body's triangles. For a few points (the
+//! skeleton's joints), a triangle that spans no point's x or no point's y is skipped before
+//! its corners are read.
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;

@@ -5,9 +5,9 @@
 
 use glam::Vec3;
 use rayon::prelude::*;
+use serde::Serialize;
 
 use crate::bins::Bins;
-use serde::Serialize;
 
 /// Mantissa bits of the histogram's key: the strain's bins are `2^-13` of a unit of
 /// `ln(l^2 / l0^2)` wide at most, so percentiles are exact to 6.2e-5 of strain.
