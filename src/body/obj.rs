@@ -106,6 +106,9 @@ fn load_mtl(
 /// Faces per piece that `tobj` holds in its own (wide) form at once.
 const FACES_PER_CHUNK: usize = 1 << 16;
 
+/// Positions of a `tobj` model searched in one run, each run trying the line after its last.
+const GUESSED_RUN: usize = 4096;
+
 /// Marks a group name that [`Chunker`] made: the rest is the file's own group name.
 const CHUNK_MARK: char = '\u{1}';
 
@@ -238,7 +241,7 @@ fn assemble(
     v_order: VLines,
     path: &Path,
 ) -> Result<BodyMesh> {
-    let VLines { positions: file_positions, sorted, weld, has_mtllib } = v_order;
+    let VLines { positions: file_positions, sorted, weld, alone, has_mtllib } = v_order;
     // Texture paths were resolved (inside the scan's folder) as the libraries were read.
     let texture = match materials {
         Ok(materials) => materials.iter().find_map(|m| m.diffuse_texture.as_ref()).map(std::path::PathBuf::from),
@@ -264,18 +267,31 @@ fn assemble(
         let mut touched: Vec<usize> = Vec::new();
         // The searches in parallel, each giving its line when one `v` line has that
         // position; taking lines in order among several at one position is the serial part.
+        // Vertices are mostly first used in about the order of their lines, so the line after
+        // the last one found is tried before a search.
+        let (file, alone, sorted) = (positions.as_slice(), alone.as_slice(), sorted.as_slice());
         let found: Vec<Found> = m
             .positions
-            .par_chunks_exact(3)
-            .map(|c| {
-                let key = bits(Vec3::from_slice(c));
-                let first = sorted.partition_point(|(k, _)| *k < key);
-                let at = |i: usize| sorted.get(i).filter(|(k, _)| *k == key);
-                match (at(first), at(first + 1)) {
-                    (None, _) => Found::Missing,
-                    (Some((_, line)), None) => Found::Line(*line),
-                    (Some(_), Some(_)) => Found::Several(first),
-                }
+            .par_chunks(3 * GUESSED_RUN)
+            .flat_map_iter(|run| {
+                let mut next = usize::MAX;
+                run.chunks_exact(3).map(move |c| {
+                    let key = bits(Vec3::from_slice(c));
+                    if alone.get(next).copied().unwrap_or(false) && file.get(next).is_some_and(|q| bits(*q) == key) {
+                        next += 1;
+                        return Found::Line((next - 1) as u32);
+                    }
+                    let first = sorted.partition_point(|(k, _)| *k < key);
+                    let at = |i: usize| sorted.get(i).filter(|(k, _)| *k == key);
+                    match (at(first), at(first + 1)) {
+                        (None, _) => Found::Missing,
+                        (Some((_, line)), None) => {
+                            next = *line as usize + 1;
+                            Found::Line(*line)
+                        }
+                        (Some(_), Some(_)) => Found::Several(first),
+                    }
+                })
             })
             .collect();
         let local: Vec<u32> = m
@@ -382,6 +398,8 @@ struct VLines {
     sorted: Vec<([u32; 3], u32)>,
     /// Per line, the first line at the same position, bit for bit.
     weld: Vec<u32>,
+    /// Per line, whether no other line has its position.
+    alone: Vec<bool>,
     has_mtllib: bool,
 }
 
@@ -398,14 +416,18 @@ fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<VLines> {
                 positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
             sorted.sort_unstable();
             let mut weld = vec![0u32; positions.len()];
+            let mut alone = vec![false; positions.len()];
             for run in sorted.chunk_by(|a, b| a.0 == b.0) {
                 for &(_, line) in run {
                     if let (Some(w), Some(first)) = (weld.get_mut(line as usize), run.first()) {
                         *w = first.1;
                     }
+                    if let Some(a) = alone.get_mut(line as usize) {
+                        *a = run.len() == 1;
+                    }
                 }
             }
-            return Ok(VLines { positions, sorted, weld, has_mtllib });
+            return Ok(VLines { positions, sorted, weld, alone, has_mtllib });
         }
         let Ok(text) = std::str::from_utf8(&line) else { continue };
         let trimmed = text.trim_start();
@@ -518,6 +540,23 @@ mod tests {
         let mesh = parse(obj, Path::new("two.obj")).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(mesh.weld.as_deref(), Some(&crate::weld::weld(&mesh.positions)[..]));
         assert_eq!(mesh.weld, Some(vec![0, 1, 2, 1, 4, 2]));
+    }
+
+    #[test]
+    fn faces_in_any_order_keep_the_file_vertices_they_name() {
+        // Unique positions used out of order, two lines at one position, and a second group
+        // using some vertices again.
+        let obj = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 1 0 0\nv 2 2 0\nv 0 0 1\n\
+                    f 4 2 3\nf 1 5 6\nf 7 3 1\ng other\nf 6 4 2\nf 5 7 1\n";
+        let faces = [[4, 2, 3], [1, 5, 6], [7, 3, 1], [6, 4, 2], [5, 7, 1]];
+        let mesh = parse(obj, Path::new("order.obj")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(mesh.positions.len(), 7);
+        let named: Vec<[u32; 3]> = faces.iter().map(|f| f.map(|v| v - 1)).collect();
+        // Lines 2 and 5 share a position; within a group each takes its own line in order.
+        let at = |t: &[[u32; 3]]| t.iter().map(|t| t.map(|v| mesh.positions[v as usize])).collect::<Vec<_>>();
+        assert_eq!(at(&mesh.triangles), at(&named));
+        assert_eq!(mesh.triangles[0], [3, 1, 2]);
+        assert_eq!(mesh.triangles[2], [6, 2, 0]);
     }
 
     #[test]
