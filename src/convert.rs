@@ -190,9 +190,9 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let body_name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
     let garments = stages.run("read garments", || dress::read(&options.garments, &[body_name.as_str()]))?;
     refuse_overwriting_an_input(options)?;
-    let (body, survey) = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
+    let (mut body, survey) = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
     let fit = stages.run("coincide", || coincide(options, &bvh, &body.skeleton))?;
-    let scene: Vec<Vec3> = mesh.positions.iter().map(|p| body.frame.scene_from_file(*p)).collect();
+    let scene: Vec<Vec3> = std::mem::take(&mut body.scene);
     let weights = stages.run("weight", || {
         let skin_body = skin::Body {
             positions: &scene,

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::components::find_components;
@@ -84,6 +85,8 @@ pub struct Body {
     pub parts: Vec<Option<Part>>,
     /// Per vertex of the file, its welded representative (the first vertex at its position).
     pub weld: Vec<u32>,
+    /// Per vertex of the file, its position in scene space.
+    pub scene: Vec<Vec3>,
     /// Floor to crown, metres.
     pub stature_m: f32,
 }
@@ -143,13 +146,13 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, 
     let body_error = |problem: Mismatch| Error::Body { path: path.into(), problem };
     let comps = find_components(mesh);
     let body_points: Vec<Vec3> =
-        mesh.positions.iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect();
+        mesh.positions.par_iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect();
     let body_triangles: Vec<[u32; 3]> =
-        mesh.triangles.iter().filter(|t| comps.of_vertex[t[0] as usize] == 0).copied().collect();
+        mesh.triangles.par_iter().filter(|t| comps.of_vertex[t[0] as usize] == 0).copied().collect();
     let surface = orient::Surface { positions: &mesh.positions, weld: &comps.weld, triangles: &body_triangles };
     let orientation = orient::orient(&surface, &body_points, given).map_err(body_error)?;
     let frame = Frame::new(orientation.up, orientation.front, orientation.units, &body_points);
-    let scene: Vec<Vec3> = mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
+    let scene: Vec<Vec3> = mesh.positions.par_iter().map(|p| frame.scene_from_file(*p)).collect();
     let measured = measure::measure(&scene, &comps.weld, &body_triangles).map_err(body_error)?;
 
     // Every other piece goes with the body part nearest its centre.
@@ -243,6 +246,7 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, 
         skeleton: measured.skeleton,
         parts: measured.parts,
         weld: comps.weld,
+        scene,
         stature_m: survey.stature_m,
     };
     Ok((body, survey))
