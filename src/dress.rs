@@ -106,7 +106,7 @@ pub fn dress(
         let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
         // A coarse garment samples the body's blend at few points, as a coarse body does.
-        let weld = crate::body::components::find_components(&g.mesh).weld;
+        let weld = g.mesh.welded();
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);

@@ -52,10 +52,7 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 // Long: weld, union-find and the per-piece summary share the same index tables.
 pub fn find_components(mesh: &BodyMesh) -> Components {
     let n = mesh.positions.len();
-    let weld = match &mesh.weld {
-        Some(weld) if weld.len() == n => weld.clone(),
-        _ => crate::weld::weld(&mesh.positions),
-    };
+    let weld = mesh.welded();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     for tri in &mesh.triangles {
         let a = find(&mut parent, weld[tri[0] as usize]);

@@ -75,6 +75,15 @@ pub struct BodyMesh {
 }
 
 impl BodyMesh {
+    /// Per position, the first position bit for bit the same: the reader's weld when it
+    /// found one, else found now.
+    pub fn welded(&self) -> Vec<u32> {
+        match &self.weld {
+            Some(weld) if weld.len() == self.positions.len() => weld.clone(),
+            _ => crate::weld::weld(&self.positions),
+        }
+    }
+
     /// Checks the invariants: at least one triangle, indices in range, finite positions.
     ///
     /// # Errors
