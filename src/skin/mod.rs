@@ -9,6 +9,7 @@
 use std::collections::BTreeMap;
 
 use glam::{Mat4, Vec3};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::body::measure::Part;
@@ -234,21 +235,26 @@ pub fn compute(method: Method, bvh: &Bvh, fit: &Fit, body: &Body<'_>) -> SkinWei
         Method::Smooth => smooth::weigh(&chains, positions, triangles, parts, stature_m),
         Method::Paper => paper::weigh(&chains, positions, parts, stature_m),
     };
-    let (weighted, unweighted): (Vec<usize>, Vec<usize>) =
-        (0..positions.len()).partition(|&i| influences[i] != Influences::NONE);
-    if weighted.is_empty() {
+    // Usually every vertex is weighted: the two lists are made only when some is not.
+    let unweighted: Vec<usize> =
+        (0..positions.len()).into_par_iter().filter(|&i| influences[i] == Influences::NONE).collect();
+    let any_weighted = unweighted.len() < positions.len();
+    if !any_weighted {
         influences.fill(Influences::single(0));
     } else if !unweighted.is_empty() {
-        let from: Vec<(Vec3, Influences)> = weighted.iter().map(|&i| (positions[i], influences[i])).collect();
+        let from: Vec<(Vec3, Influences)> = (0..positions.len())
+            .filter(|&i| influences[i] != Influences::NONE)
+            .map(|i| (positions[i], influences[i]))
+            .collect();
         let to: Vec<Vec3> = unweighted.iter().map(|&i| positions[i]).collect();
         for (i, inf) in unweighted.iter().zip(transfer::nearest(&from, &to, stature_m)) {
             influences[*i] = inf;
         }
     }
-    if method == Method::Smooth && !weighted.is_empty() {
+    if method == Method::Smooth && any_weighted {
         edges::smooth(&mut influences, positions, weld, triangles, edges::Reach::for_stature(stature_m));
     }
-    SkinWeights { influences, method, transferred: if weighted.is_empty() { 0 } else { unweighted.len() } }
+    SkinWeights { influences, method, transferred: if any_weighted { unweighted.len() } else { 0 } }
 }
 
 #[cfg(test)]

@@ -19,6 +19,8 @@
 //!   they change continuously over the skin, and the four largest are kept continuously
 //!   ([`Influences::top_four`]).
 
+use std::borrow::Cow;
+
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -170,21 +172,34 @@ impl VoxelWeights {
         let base = Vec3::new(floor(q.x), floor(q.y), floor(q.z));
         let f = q - base;
         out.fill(0.0);
-        let mut any = false;
-        for corner in 0..8 {
-            let d = [corner & 1, (corner >> 1) & 1, (corner >> 2) & 1];
-            let c = [base.x + d[0] as f32, base.y + d[1] as f32, base.z + d[2] as f32];
-            if c.iter().zip(grid.dims).any(|(x, n)| *x < 0.0 || *x >= n as f32) {
-                continue;
+        // The eight voxels' numbers in the field (`u32::MAX` outside the field or the grid).
+        let strides = [1, grid.dims[0], grid.dims[0] * grid.dims[1]];
+        let mut slots = [u32::MAX; 8];
+        let within = (0..3).all(|a| base[a] >= 0.0 && base[a] + 1.0 < grid.dims[a] as f32);
+        if within {
+            // The usual case (the grid has a margin around the body): no corner to test.
+            let first = grid.index([base.x as usize, base.y as usize, base.z as usize]);
+            for (corner, s) in slots.iter_mut().enumerate() {
+                let at = (0..3).map(|a| ((corner >> a) & 1) * strides[a]).sum::<usize>();
+                *s = self.slot[first + at];
             }
-            let s = self.slot[grid.index(c.map(|x| x as usize))];
+        } else {
+            for (corner, s) in slots.iter_mut().enumerate() {
+                let c = [0, 1, 2].map(|a| base[a] + ((corner >> a) & 1) as f32);
+                if c.iter().zip(grid.dims).all(|(x, n)| *x >= 0.0 && *x < n as f32) {
+                    *s = self.slot[grid.index(c.map(|x| x as usize))];
+                }
+            }
+        }
+        let n = self.joints.len();
+        let mut any = false;
+        for (corner, &s) in slots.iter().enumerate() {
             if s == u32::MAX {
                 continue;
             }
             let s = s as usize;
             // Never exactly zero, so that a point on a voxel's face still reads it.
-            let w = (0..3).map(|a| if d[a] == 1 { f[a] } else { 1.0 - f[a] }).product::<f32>().max(1e-6);
-            let n = self.joints.len();
+            let w = (0..3).map(|a| if (corner >> a) & 1 == 1 { f[a] } else { 1.0 - f[a] }).product::<f32>().max(1e-6);
             for (o, x) in out.iter_mut().zip(&self.weights[s * n..(s + 1) * n]) {
                 *o += w * x;
             }
@@ -232,11 +247,13 @@ fn carry_out(solid: &Solid, table: &[[u32; 6]], mut weights: Vec<f32>, n: usize)
             frontier.push(i);
         }
     }
+    // Each layer about as large as the surface, growing a little: room made once.
+    weights.reserve(frontier.len() * n * REACH_VOXELS * 3 / 2);
     for _ in 0..REACH_VOXELS {
         // Air voxels beside the last layer.
         let mut next: Vec<usize> =
-            frontier.iter().flat_map(|&i| grid.face_neighbours(i)).filter(|&j| slot[j] == u32::MAX).collect();
-        next.sort_unstable();
+            frontier.par_iter().flat_map_iter(|&i| grid.face_neighbours(i)).filter(|&j| slot[j] == u32::MAX).collect();
+        next.par_sort_unstable();
         next.dedup();
         let first = (weights.len() / n) as u32;
         let mut layer = vec![0.0f32; next.len() * n];
@@ -275,9 +292,22 @@ pub fn weigh(
     stature_m: f32,
 ) -> Vec<Influences> {
     let body = |i: u32| parts.get(i as usize).is_some_and(Option::is_some);
-    let own: Vec<[u32; 3]> = triangles.par_iter().copied().filter(|t| t.iter().all(|&i| body(i))).collect();
-    let body_vertices: Vec<Vec3> =
-        positions.par_iter().zip(parts).filter(|(_, part)| part.is_some()).map(|(p, _)| *p).collect();
+    // A scan that is all body (most are) is taken as it is, without copies.
+    let all_body = parts.len() == positions.len() && parts.par_iter().all(Option::is_some);
+    let (own, body_vertices): (Cow<'_, [[u32; 3]]>, Cow<'_, [Vec3]>) = if all_body {
+        (triangles.into(), positions.into())
+    } else {
+        (
+            triangles.par_iter().copied().filter(|t| t.iter().all(|&i| body(i))).collect::<Vec<_>>().into(),
+            positions
+                .par_iter()
+                .zip(parts)
+                .filter(|(_, part)| part.is_some())
+                .map(|(p, _)| *p)
+                .collect::<Vec<_>>()
+                .into(),
+        )
+    };
     let top_y = body_vertices.par_iter().map(|p| p.y).reduce(|| f32::MIN, f32::max);
     let bones = bones(chains, top_y);
     if bones.is_empty() || own.is_empty() {

@@ -278,21 +278,31 @@ pub fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
 /// the surface passes through (a triangle's corners', and for a triangle larger than half a
 /// voxel, samples at half a voxel's spacing).
 fn trace(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]], surface: &[AtomicBool]) -> Vec<Vec<(u32, f32)>> {
+    // Each vertex in voxel units and its voxel, once, rather than at every triangle it is a
+    // corner of.
+    let inverse = 1.0 / grid.cell;
+    let (units, voxels): (Vec<Vec3>, Vec<u32>) = positions
+        .par_iter()
+        .map(|p| {
+            let q = (*p - grid.origin) * inverse;
+            (q, grid.voxel_in_units(q).map_or(u32::MAX, |c| grid.index(c) as u32))
+        })
+        .unzip();
     let per_chunk: Vec<[Vec<(u32, f32)>; 3]> = triangles
         .par_chunks(1 << 14)
         .map(|chunk| {
             let mut found: [Vec<(u32, f32)>; 3] = Default::default();
-            let inverse = 1.0 / grid.cell;
             for t in chunk {
-                let q = t.map(|k| (positions[k as usize] - grid.origin) * inverse);
+                let q = t.map(|k| units[k as usize]);
                 let bounds = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
                 for (axis, found) in found.iter_mut().enumerate() {
                     cross(grid.dims, q, bounds, axis, found);
                 }
-                for i in q
+                for i in t
                     .iter()
-                    .filter_map(|q| grid.voxel_in_units(*q))
-                    .map(|c| grid.index(c))
+                    .map(|&k| voxels[k as usize])
+                    .filter(|&i| i != u32::MAX)
+                    .map(|i| i as usize)
                     .chain(surface_samples(grid, q))
                 {
                     surface[i].store(true, Ordering::Relaxed);
