@@ -95,10 +95,15 @@ impl SkinUnder {
     /// Vertex `v`'s marker on the body posed at `posed`, if it has skin under it (and it has
     /// been looked for).
     pub fn at(&self, v: usize, posed: &[Vec3], surface: &[[u32; 3]]) -> Option<Vec3> {
+        self.at_with(v, surface, |k| posed[k as usize])
+    }
+
+    /// As [`SkinUnder::at`], the posed body's vertex `k` being at `corner(k)`: only the three
+    /// corners under the vertex are asked for.
+    pub fn at_with(&self, v: usize, surface: &[[u32; 3]], corner: impl Fn(u32) -> Vec3) -> Option<Vec3> {
         let m = self.markers.get(v)?.as_ref()?;
-        let t = surface[m.triangle as usize];
-        let [a, b, c] = t.map(|k| posed[k as usize]);
-        Some(a * m.bary.x + b * m.bary.y + c * m.bary.z + face_normal(posed, t) * m.lift)
+        let [a, b, c] = surface[m.triangle as usize].map(corner);
+        Some(a * m.bary.x + b * m.bary.y + c * m.bary.z + normal(a, b, c) * m.lift)
     }
 }
 
@@ -111,6 +116,10 @@ fn marker(body: &[Vec3], surface: &[[u32; 3]], p: Vec3, c: &Closest) -> Marker {
 
 fn face_normal(positions: &[Vec3], t: [u32; 3]) -> Vec3 {
     let [a, b, c] = t.map(|k| positions[k as usize]);
+    normal(a, b, c)
+}
+
+fn normal(a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
     (b - a).cross(c - a).normalize_or_zero()
 }
 

@@ -19,6 +19,10 @@ use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
 use crate::space::Frame;
 
+pub mod proxy;
+
+use proxy::Proxy;
+
 /// Base colours of untextured garments, in turn: denim, leather, charcoal, maroon (linear
 /// RGBA), so that each stands apart from the body and from the others.
 const CLOTH: [[f32; 4]; 4] =
@@ -102,6 +106,10 @@ pub fn dress(
 ) -> (Vec<SkinnedMesh>, Vec<GarmentReport>) {
     let mut meshes = Vec::with_capacity(garments.len());
     let mut reports = Vec::with_capacity(garments.len());
+    if garments.is_empty() {
+        return (meshes, reports);
+    }
+    let proxy = Proxy::new(body);
     for g in garments {
         let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
@@ -110,7 +118,7 @@ pub fn dress(
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
-        let reweighted = keep_outside(&scene, &mut weights, body, &own_skin, poses);
+        let reweighted = keep_outside(&scene, &mut weights, body, &proxy, &own_skin, poses);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
@@ -133,11 +141,6 @@ pub fn dress(
     (meshes, reports)
 }
 
-/// The body at one pose, as a closed surface.
-fn posed_body(body: &BodySurface<'_>, skinning: &[Mat4]) -> Vec<Vec3> {
-    body.positions.par_iter().zip(body.influences).map(|(p, inf)| inf.skin_point(*p, skinning)).collect()
-}
-
 /// Keeps a garment out of the body as far as its weights can. Every vertex outside the body at
 /// rest that one of `poses` (skinning matrices per joint) pushes inside, or that passes behind
 /// the skin it was matched to, tries the weights of the skin under it instead, in order of how
@@ -148,28 +151,36 @@ fn posed_body(body: &BodySurface<'_>, skinning: &[Mat4]) -> Vec<Vec3> {
 /// at the fewest, then is inside at the fewest (where another part of the body has come over
 /// its skin, no weights that follow the skin keep it out, but some fare better than others).
 /// The gentler weights come first so that a vertex moves no further from its neighbours than
-/// it must: a change between neighbours stretches the edge between them. Returns how many
-/// vertices changed.
+/// it must: a change between neighbours stretches the edge between them. Inside is tested
+/// against `proxy` (the body, or a coarser one for a fine scan); the skin a vertex was
+/// matched to and the skin under it are the body's own. Returns how many vertices changed.
 fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
+    proxy: &Proxy,
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
 ) -> usize {
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
-        points_inside_by_parity(body.positions, body.triangles, positions).iter().map(|inside| !inside).collect();
+        points_inside_by_parity(&proxy.positions, &proxy.triangles, positions).iter().map(|inside| !inside).collect();
     // First the vertices some pose pushes inside, or behind their skin, with their own weights.
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
     for skinning in poses {
-        let posed = posed_body(body, skinning);
-        let moved: Vec<Vec3> =
-            watched.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
-        let inside = points_inside_by_parity(&posed, body.triangles, &moved);
-        for ((&v, inside), p) in watched.iter().zip(inside).zip(&moved) {
-            pushed[v] |= inside || own_skin.behind(v, *p, &posed);
+        let corner = posed_corner(body, skinning);
+        let moved: Vec<(Vec3, bool)> = watched
+            .par_iter()
+            .map(|&v| {
+                let p = weights.influences[v].skin_point(positions[v], skinning);
+                (p, own_skin.posed(v, &corner).is_some_and(|skin| skin.behind(p)))
+            })
+            .collect();
+        let points: Vec<Vec3> = moved.iter().map(|m| m.0).collect();
+        let inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
+        for ((&v, inside), (_, behind)) in watched.iter().zip(inside).zip(&moved) {
+            pushed[v] |= inside || *behind;
         }
     }
     // Then, for those only, the weights they may take instead, at every pose.
@@ -195,14 +206,7 @@ fn keep_outside(
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
     for skinning in poses {
-        let found = fates_at(positions, body, &under, own_skin, skinning, &options);
-        for (count, found) in counts.iter_mut().zip(found) {
-            for (c, fate) in count.iter_mut().zip(found) {
-                for (n, happened) in c.iter_mut().zip([fate.left, fate.behind, fate.inside]) {
-                    *n += usize::from(happened);
-                }
-            }
-        }
+        count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts);
     }
     let mut changed = 0;
     for ((v, opts), count) in options.iter().zip(&counts) {
@@ -216,15 +220,9 @@ fn keep_outside(
     changed
 }
 
-/// What happens to a garment vertex at a pose with given weights.
-#[derive(Debug, Clone, Copy)]
-struct Fate {
-    /// It lies inside the body.
-    inside: bool,
-    /// It lies inside the body while riding its skin would not: it has left its skin.
-    left: bool,
-    /// It has passed behind the skin it was matched to.
-    behind: bool,
+/// The body's vertex `k` posed by `skinning`, for the few vertices a test asks for.
+fn posed_corner<'a>(body: &'a BodySurface<'a>, skinning: &'a [Mat4]) -> impl Fn(u32) -> Vec3 + Sync + 'a {
+    move |k| body.influences[k as usize].skin_point(body.positions[k as usize], skinning)
 }
 
 /// The skin each matched garment vertex was matched to, where the vertex lay in front of it
@@ -233,6 +231,19 @@ struct OwnSkin<'a> {
     body: &'a BodySurface<'a>,
     /// Per vertex, its matched point if it lay in front of it at rest.
     front_of: Vec<Option<garment::Closest>>,
+}
+
+/// A garment vertex's own skin at a pose: its matched point and that triangle's corners.
+struct PosedSkin {
+    closest: garment::Closest,
+    corners: [Vec3; 3],
+}
+
+impl PosedSkin {
+    /// Whether a vertex moved to `p` is behind this skin.
+    fn behind(&self, p: Vec3) -> bool {
+        side(p, &self.closest, self.corners) < 0.0
+    }
 }
 
 impl<'a> OwnSkin<'a> {
@@ -244,56 +255,59 @@ impl<'a> OwnSkin<'a> {
         OwnSkin { body, front_of }
     }
 
-    /// Whether vertex `v`, moved to `p`, is behind its skin, the body's vertex `k` being at
-    /// `corner(k)`.
-    fn behind_with(&self, v: usize, p: Vec3, corner: impl Fn(u32) -> Vec3) -> bool {
-        self.front_of[v].is_some_and(|c| side(p, &c, self.body.triangles[c.triangle as usize].map(&corner)) < 0.0)
-    }
-
-    /// Whether vertex `v`, moved to `p`, is behind its skin on the body posed as `posed`.
-    fn behind(&self, v: usize, p: Vec3, posed: &[Vec3]) -> bool {
-        self.behind_with(v, p, |k| posed[k as usize])
+    /// Vertex `v`'s own skin, the body's vertex `k` being at `corner(k)`; `None` if it has
+    /// none (it was not matched, or lay behind its skin at rest).
+    fn posed(&self, v: usize, corner: impl Fn(u32) -> Vec3) -> Option<PosedSkin> {
+        let closest = self.front_of[v]?;
+        Some(PosedSkin { closest, corners: self.body.triangles[closest.triangle as usize].map(corner) })
     }
 }
 
-/// For each vertex of `options` and each of the weights it may take, its [`Fate`] at the pose
-/// `skinning`: every point and marker in one inside test.
-fn fates_at(
+/// Adds to `counts`, for each vertex of `options` and each of the weights it may take,
+/// whether at the pose `skinning` it has left its skin (it lies inside the body while riding
+/// its skin would not), has passed behind the skin it was matched to, and lies inside the
+/// body: every point and marker in one inside test.
+#[allow(clippy::too_many_arguments)]
+fn count_fates(
     positions: &[Vec3],
     body: &BodySurface<'_>,
+    proxy: &Proxy,
     under: &SkinUnder,
     own_skin: &OwnSkin<'_>,
     skinning: &[Mat4],
     options: &[(usize, Vec<Influences>)],
-) -> Vec<Vec<Fate>> {
-    let posed = posed_body(body, skinning);
-    let moved: Vec<Vec3> = options
+    counts: &mut [Vec<[usize; 3]>],
+) {
+    let corner = posed_corner(body, skinning);
+    // Where each of a vertex's weights moves it, in order, and whether that is behind its skin.
+    let moved: Vec<(Vec3, bool)> = options
         .par_iter()
-        .flat_map_iter(|(v, opts)| opts.iter().map(|inf| inf.skin_point(positions[*v], skinning)))
+        .flat_map_iter(|(v, opts)| {
+            let skin = own_skin.posed(*v, &corner);
+            opts.iter().map(move |inf| {
+                let p = inf.skin_point(positions[*v], skinning);
+                (p, skin.as_ref().is_some_and(|s| s.behind(p)))
+            })
+        })
         .collect();
-    // Each vertex's marker, if it has skin under it; the markers follow the options.
-    let markers: Vec<Option<Vec3>> = options.iter().map(|(v, _)| under.at(*v, &posed, body.triangles)).collect();
-    let points: Vec<Vec3> = moved.iter().copied().chain(markers.iter().flatten().copied()).collect();
-    let inside = points_inside_by_parity(&posed, body.triangles, &points);
+    // Each vertex's marker, if it has skin under it.
+    let markers: Vec<Option<Vec3>> =
+        options.par_iter().map(|(v, _)| under.at_with(*v, body.triangles, &corner)).collect();
+    let points: Vec<Vec3> = moved.iter().map(|m| m.0).chain(markers.iter().flatten().copied()).collect();
+    let inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
     let (moved_inside, mut markers_inside) = (&inside[..moved.len()], inside[moved.len()..].iter());
     let mut at = 0;
-    options
-        .iter()
-        .zip(&markers)
-        .map(|((v, opts), marker)| {
-            // Whether another part of the body has come over the vertex's skin.
-            let covered = marker.is_some() && markers_inside.next().copied().unwrap_or(false);
-            let found = (at..at + opts.len())
-                .map(|k| Fate {
-                    inside: moved_inside[k],
-                    left: moved_inside[k] && !covered,
-                    behind: own_skin.behind(*v, moved[k], &posed),
-                })
-                .collect();
-            at += opts.len();
-            found
-        })
-        .collect()
+    for (count, marker) in counts.iter_mut().zip(&markers) {
+        // Whether another part of the body has come over the vertex's skin.
+        let covered = marker.is_some() && markers_inside.next().copied().unwrap_or(false);
+        for c in count.iter_mut() {
+            let (inside, behind) = (moved_inside[at], moved[at].1);
+            for (n, happened) in c.iter_mut().zip([inside && !covered, behind, inside]) {
+                *n += usize::from(happened);
+            }
+            at += 1;
+        }
+    }
 }
 
 /// Which side of the matched body triangle's plane (through the closest point) a garment
@@ -312,14 +326,16 @@ fn under_own_skin(
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
 ) -> f32 {
-    let body = own_skin.body;
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| own_skin.front_of[v].is_some()).collect();
     let mut worst = 0.0f32;
     for skinning in poses {
-        let corner = |k: u32| body.influences[k as usize].skin_point(body.positions[k as usize], skinning);
+        let corner = posed_corner(own_skin.body, skinning);
         let under = watched
             .par_iter()
-            .filter(|&&v| own_skin.behind_with(v, weights.influences[v].skin_point(positions[v], skinning), corner))
+            .filter(|&&v| {
+                let p = weights.influences[v].skin_point(positions[v], skinning);
+                own_skin.posed(v, &corner).is_some_and(|skin| skin.behind(p))
+            })
             .count();
         worst = worst.max(under as f32 / watched.len().max(1) as f32);
     }

@@ -1,0 +1,163 @@
+//! A coarser body for keeping garments out of a fine one: the body's vertices merged by
+//! cells of a grid (vertex clustering, as in Rossignac and Borrel 1993, "Multi-resolution 3D
+//! approximations for rendering complex scenes"), each cell's vertices replaced by their
+//! mean, and the triangles that keep three distinct corners.
+//!
+//! Dressing tests every garment vertex against the body posed at each dressing pose, twice;
+//! each test poses the body and passes over its triangles, so on a scan of millions of
+//! triangles posing and passing would cost more than the rest of the conversion. Merging
+//! maps a closed surface onto a closed one: each edge of the merged surface is met by an
+//! even number of its triangles (a triangle whose corners merge drops out, and so do the
+//! edges it shared), so the parity of a ray's crossings still tells inside from outside, now
+//! of a surface that lies within a fraction of a cell of the body's. A cell (about 4 mm on a
+//! body scanned to a million vertices) is small beside a garment's distance from the skin.
+//! Bodies of up to [`FINE_ABOVE`] triangles are tested as they are. The check always tests
+//! the body itself.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::skin::garment::BodySurface;
+use crate::skin::Influences;
+
+/// Bodies with more triangles than this are merged.
+pub const FINE_ABOVE: usize = 1 << 18;
+
+/// About how many cells of the body's surface the merged body keeps.
+pub const CELLS: f32 = 131_072.0;
+
+/// The surface the garments are kept out of: the body's, or a merged one.
+#[derive(Debug, Clone)]
+pub struct Proxy {
+    /// Rest positions.
+    pub positions: Vec<Vec3>,
+    /// Per vertex, the influences that pose it.
+    pub influences: Vec<Influences>,
+    /// The closed surface.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl Proxy {
+    /// The body as it is, if it has at most [`FINE_ABOVE`] triangles, else merged by cells
+    /// of an edge chosen so that its surface covers about [`CELLS`] of them.
+    pub fn new(body: &BodySurface<'_>) -> Proxy {
+        if body.triangles.len() <= FINE_ABOVE {
+            return Proxy {
+                positions: body.positions.to_vec(),
+                influences: body.influences.to_vec(),
+                triangles: body.triangles.to_vec(),
+            };
+        }
+        let area: f32 = body
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| body.positions[v as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
+        merged(body, (area / CELLS).sqrt())
+    }
+
+    /// The rest positions posed by `skinning` (one matrix per joint).
+    pub fn posed(&self, skinning: &[glam::Mat4]) -> Vec<Vec3> {
+        self.positions.par_iter().zip(&self.influences).map(|(p, inf)| inf.skin_point(*p, skinning)).collect()
+    }
+}
+
+/// The body merged by cubes of edge `cell`: each cube's vertices (those the triangles use)
+/// become one at their mean, posed by the influences of the lowest numbered of them.
+fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
+    let mut used = vec![false; body.positions.len()];
+    for t in body.triangles {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    let lo = body.positions.iter().zip(&used).filter(|(_, u)| **u).fold(Vec3::INFINITY, |lo, (p, _)| lo.min(*p));
+    // 21 bits a coordinate: cells of a body are far fewer than 2^21 along any axis.
+    let key = |p: Vec3| {
+        let c = ((p - lo) / cell).as_uvec3().min(glam::UVec3::splat((1 << 21) - 1));
+        (u64::from(c.z) << 42) | (u64::from(c.y) << 21) | u64::from(c.x)
+    };
+    let mut keyed: Vec<(u64, u32)> = (0..body.positions.len())
+        .into_par_iter()
+        .filter(|&v| used[v])
+        .map(|v| (key(body.positions[v]), v as u32))
+        .collect();
+    keyed.par_sort_unstable();
+    let mut merged_as = vec![u32::MAX; body.positions.len()];
+    let (mut positions, mut influences) = (Vec::new(), Vec::new());
+    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
+        let sum = run.iter().fold(Vec3::ZERO, |s, (_, v)| s + body.positions[*v as usize]);
+        for (_, v) in run {
+            merged_as[*v as usize] = positions.len() as u32;
+        }
+        positions.push(sum / run.len() as f32);
+        influences.push(body.influences[run[0].1 as usize]);
+    }
+    let triangles = body
+        .triangles
+        .par_iter()
+        .filter_map(|t| {
+            let [a, b, c] = t.map(|v| merged_as[v as usize]);
+            (a != b && b != c && c != a).then_some([a, b, c])
+        })
+        .collect();
+    Proxy { positions, influences, triangles }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::points_inside_by_parity;
+
+    #[test]
+    fn a_merged_sphere_holds_what_the_sphere_holds() {
+        // A fine sphere of radius 1 (200 x 100 quads) merged by cubes of 0.0473 (its poles,
+        // where the copies of a vertex lie a rounding apart, off the cubes' faces).
+        let (rings, around) = (100usize, 200usize);
+        let mut positions = Vec::new();
+        for r in 0..=rings {
+            let polar = std::f32::consts::PI * r as f32 / rings as f32;
+            for a in 0..around {
+                let azimuth = std::f32::consts::TAU * a as f32 / around as f32;
+                positions.push(Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin()));
+            }
+        }
+        let at = |r: usize, a: usize| (r * around + a % around) as u32;
+        let triangles: Vec<[u32; 3]> = (0..rings)
+            .flat_map(|r| {
+                (0..around).flat_map(move |a| {
+                    [[at(r, a), at(r + 1, a), at(r + 1, a + 1)], [at(r, a), at(r + 1, a + 1), at(r, a + 1)]]
+                })
+            })
+            .collect();
+        let influences = vec![Influences::single(0); positions.len()];
+        let body = BodySurface { positions: &positions, triangles: &triangles, influences: &influences };
+        let proxy = merged(&body, 0.0473);
+        assert!(proxy.positions.len() * 3 < positions.len(), "{} of {}", proxy.positions.len(), positions.len());
+        // Every edge of the merged surface is met an even number of times: it is closed.
+        let mut edges: Vec<(u32, u32)> = proxy
+            .triangles
+            .iter()
+            .flat_map(|t| [0, 1, 2].map(|k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+            .collect();
+        edges.sort_unstable();
+        assert!(edges.chunk_by(|a, b| a == b).all(|run| run.len() % 2 == 0));
+        // Points in shells at 0.9 and 1.1 and along the axes, inside and outside alike.
+        let points: Vec<Vec3> = (0..400)
+            .map(|i| {
+                let d =
+                    Vec3::new((i as f32 * 0.37).sin(), (i as f32 * 0.61).cos(), (i as f32 * 0.23).sin()).normalize();
+                d * if i % 2 == 0 { 0.9 } else { 1.1 }
+            })
+            .collect();
+        let inside = points_inside_by_parity(&proxy.positions, &proxy.triangles, &points);
+        for (k, (p, inside)) in points.iter().zip(inside).enumerate() {
+            assert_eq!(inside, k % 2 == 0, "{p}");
+        }
+        // A body small enough is kept as it is.
+        assert_eq!(Proxy::new(&body).triangles, triangles);
+    }
+}
