@@ -19,6 +19,7 @@ use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
 use crate::space::Frame;
 
+pub mod lift;
 pub mod proxy;
 
 use proxy::Proxy;
@@ -56,6 +57,9 @@ pub struct GarmentReport {
     /// Vertices that took weights nearer the skin under them, to stay out of the body and in
     /// front of their own skin.
     pub reweighted: usize,
+    /// Vertices lifted off the skin at rest, out of a fold of the body that no weights keep
+    /// them out of (`dress::lift`).
+    pub lifted: usize,
     /// The largest share, over the dressing poses, of the matched vertices that pass behind
     /// the skin they were matched to (the tangent plane of that body triangle, posed): how
     /// well the garment follows its own skin, whatever other parts of the body do.
@@ -111,14 +115,16 @@ pub fn dress(
     }
     let proxy = Proxy::new(body);
     for g in garments {
-        let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
+        let mut scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
         // A coarse garment samples the body's blend at few points, as a coarse body does.
         let weld = g.mesh.welded();
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
-        let reweighted = keep_outside(&scene, &mut weights, body, &proxy, &own_skin, poses);
+        let (reweighted, still_inside) = keep_outside(&scene, &mut weights, body, &proxy, &own_skin, poses);
+        let lifted =
+            lift::lift(&mut scene, &weld, &g.mesh.triangles, &weights, body, &proxy, poses, &still_inside, stature_m);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
@@ -129,6 +135,7 @@ pub fn dress(
             matched,
             filled: scene.len() - matched,
             reweighted,
+            lifted,
             under_own_skin_worst,
             inside: None,
         });
@@ -153,7 +160,8 @@ pub fn dress(
 /// The gentler weights come first so that a vertex moves no further from its neighbours than
 /// it must: a change between neighbours stretches the edge between them. Inside is tested
 /// against `proxy` (the body, or a coarser one for a fine scan); the skin a vertex was
-/// matched to and the skin under it are the body's own. Returns how many vertices changed.
+/// matched to and the skin under it are the body's own. Returns how many vertices changed,
+/// and the vertices that are inside at some pose with the weights they keep.
 fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
@@ -161,7 +169,7 @@ fn keep_outside(
     proxy: &Proxy,
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
-) -> usize {
+) -> (usize, Vec<usize>) {
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
         points_inside_by_parity(&proxy.positions, &proxy.triangles, positions).iter().map(|inside| !inside).collect();
@@ -201,14 +209,14 @@ fn keep_outside(
         })
         .collect();
     if options.is_empty() {
-        return 0;
+        return (0, Vec::new());
     }
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
     for skinning in poses {
         count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts);
     }
-    let mut changed = 0;
+    let (mut changed, mut still_inside) = (0, Vec::new());
     for ((v, opts), count) in options.iter().zip(&counts) {
         // The first of the fewest: the weights as transferred unless another does better.
         let best = (0..opts.len()).min_by_key(|&k| (count[k], k)).unwrap_or(0);
@@ -216,8 +224,11 @@ fn keep_outside(
             weights.influences[*v] = opts[best];
             changed += 1;
         }
+        if count[best][2] > 0 {
+            still_inside.push(*v);
+        }
     }
-    changed
+    (changed, still_inside)
 }
 
 /// The body's vertex `k` posed by `skinning`, for the few vertices a test asks for.
