@@ -270,6 +270,29 @@ impl InsideReport {
     }
 }
 
+/// A sphere of radius 1 about the origin, of `rings` x `around` quads (each two triangles,
+/// counter-clockwise seen from outside), each pole a ring of copies of one point, for tests.
+#[cfg(test)]
+pub(crate) fn unit_sphere(rings: usize, around: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut positions = Vec::new();
+    for r in 0..=rings {
+        let polar = std::f32::consts::PI * r as f32 / rings as f32;
+        for a in 0..around {
+            let azimuth = std::f32::consts::TAU * a as f32 / around as f32;
+            positions.push(Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin()));
+        }
+    }
+    let at = |r: usize, a: usize| (r * around + a % around) as u32;
+    let triangles = (0..rings)
+        .flat_map(|r| {
+            (0..around).flat_map(move |a| {
+                [[at(r, a), at(r + 1, a), at(r + 1, a + 1)], [at(r, a), at(r + 1, a + 1), at(r, a + 1)]]
+            })
+        })
+        .collect();
+    (positions, triangles)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -303,23 +326,7 @@ mod tests {
     fn few_points_against_a_fine_surface_find_every_crossing() {
         // A sphere of 64 x 32 quads and 30 points in and around it: few enough points for
         // the skipping of triangles that span no point's x or y.
-        let (rings, around) = (32usize, 64usize);
-        let mut positions = Vec::new();
-        for r in 0..=rings {
-            let polar = std::f32::consts::PI * r as f32 / rings as f32;
-            for a in 0..around {
-                let azimuth = std::f32::consts::TAU * a as f32 / around as f32;
-                positions.push(Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin()));
-            }
-        }
-        let at = |r: usize, a: usize| (r * around + a % around) as u32;
-        let triangles: Vec<[u32; 3]> = (0..rings)
-            .flat_map(|r| {
-                (0..around).flat_map(move |a| {
-                    [[at(r, a), at(r + 1, a), at(r + 1, a + 1)], [at(r, a), at(r + 1, a + 1), at(r, a + 1)]]
-                })
-            })
-            .collect();
+        let (positions, triangles) = unit_sphere(32, 64);
         let points: Vec<Vec3> = (0..30)
             .map(|i| Vec3::new(0.071 * i as f32 - 1.1, 0.9 - 0.06 * i as f32, 0.05 * (i % 7) as f32 - 0.15))
             .collect();

@@ -110,29 +110,14 @@ fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::check::inside::unit_sphere;
     use crate::check::points_inside_by_parity;
 
     #[test]
     fn a_merged_sphere_holds_what_the_sphere_holds() {
         // A fine sphere of radius 1 (200 x 100 quads) merged by cubes of 0.0473 (its poles,
         // where the copies of a vertex lie a rounding apart, off the cubes' faces).
-        let (rings, around) = (100usize, 200usize);
-        let mut positions = Vec::new();
-        for r in 0..=rings {
-            let polar = std::f32::consts::PI * r as f32 / rings as f32;
-            for a in 0..around {
-                let azimuth = std::f32::consts::TAU * a as f32 / around as f32;
-                positions.push(Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin()));
-            }
-        }
-        let at = |r: usize, a: usize| (r * around + a % around) as u32;
-        let triangles: Vec<[u32; 3]> = (0..rings)
-            .flat_map(|r| {
-                (0..around).flat_map(move |a| {
-                    [[at(r, a), at(r + 1, a), at(r + 1, a + 1)], [at(r, a), at(r + 1, a + 1), at(r, a + 1)]]
-                })
-            })
-            .collect();
+        let (positions, triangles) = unit_sphere(100, 200);
         let influences = vec![Influences::single(0); positions.len()];
         let body = BodySurface { positions: &positions, triangles: &triangles, influences: &influences };
         let proxy = merged(&body, 0.0473);
