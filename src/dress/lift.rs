@@ -30,11 +30,11 @@ const LIFTS: usize = 3;
 /// A lift may stretch a vertex's edges up to this strain, or as far as they stretch unlifted.
 const STRETCH_FLOOR: f32 = 0.25;
 
-/// Lifts those of `candidates` (garment vertices outside the body at rest that their weights
-/// leave inside it at some of `poses`) that lifting takes out at more poses, keeps out at
-/// every pose it was out at, and stretches no further along the garment's `triangles`
-/// (welded by `weld`). Moves `positions` (scene space, rest; every copy of a position alike)
-/// and returns how many positions moved.
+/// Lifts those of `still_inside` (garment vertices outside the body at rest that their
+/// weights leave inside it at some of `poses`, with whether they are at each) that lifting
+/// takes out at more poses, keeps out at every pose it was out at, and stretches no further
+/// along the garment's `triangles` (welded by `weld`). Moves `positions` (scene space, rest;
+/// every copy of a position alike) and returns how many positions moved.
 #[allow(clippy::too_many_arguments)]
 pub fn lift(
     positions: &mut [Vec3],
@@ -44,65 +44,73 @@ pub fn lift(
     body: &BodySurface<'_>,
     proxy: &Proxy,
     poses: &[Vec<Mat4>],
-    candidates: &[usize],
+    still_inside: &[(usize, Vec<bool>)],
     stature_m: f32,
 ) -> usize {
     let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
     let normals: Vec<Option<Vec3>> = (0..positions.len()).map(|v| outward(positions[v], weights, body, v)).collect();
-    let lifted: Vec<usize> = candidates.iter().copied().filter(|&v| rep(v) == v && normals[v].is_some()).collect();
+    let (lifted, before): (Vec<usize>, Vec<Vec<bool>>) =
+        still_inside.iter().filter(|(v, _)| rep(*v) == *v && normals[*v].is_some()).cloned().unzip();
     if lifted.is_empty() {
         return 0;
     }
     let most = MOST_FRACTION * stature_m;
     let posed: Vec<Vec<Vec3>> = poses.iter().map(|s| proxy.posed(s)).collect();
-    let before = inside_at(positions, weights, &lifted, proxy, poses, &posed);
     let depth = depths(positions, weights, &lifted, &before, proxy, poses, &posed, most);
-    // Lifts of one to four times the depth (and the margin), at most [`MOST_FRACTION`]: each
-    // vertex takes the least that leaves it inside at the fewest poses, if fewer than now,
-    // and outside wherever it is outside now.
+    // Lifts of one to three times the depth (and the margin), at most [`MOST_FRACTION`], of
+    // those a lift may take out; every lift of every vertex at a pose in one inside test.
+    let active: Vec<(usize, [f32; LIFTS])> = (0..lifted.len())
+        .filter_map(|i| {
+            let d = depth[i]?;
+            Some((i, std::array::from_fn(|t| ((d * DEPTH_FACTOR + MARGIN_M) * (t + 1) as f32).min(most))))
+        })
+        .collect();
+    let at_rest: &[Vec3] = positions;
+    let lifted_to = |i: usize, amount: f32| at_rest[lifted[i]] + normals[lifted[i]].unwrap_or(Vec3::ZERO) * amount;
+    let after: Vec<Vec<bool>> = poses
+        .iter()
+        .zip(&posed)
+        .map(|(skinning, surface)| {
+            let points: Vec<Vec3> = active
+                .par_iter()
+                .flat_map_iter(|(i, amounts)| {
+                    amounts.iter().map(|a| weights.influences[lifted[*i]].skin_point(lifted_to(*i, *a), skinning))
+                })
+                .collect();
+            points_inside_by_parity(surface, &proxy.triangles, &points)
+        })
+        .collect();
+    // Each vertex takes the least lift that leaves it inside at the fewest poses, if fewer
+    // than now, and outside wherever it is outside now, and stretches its edges no further.
     let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(|v| rep(v as usize) as u32)).collect();
-    let neighbours = garment::neighbours(positions.len(), &welded);
-    let inside_count = |flags: &[bool]| flags.iter().filter(|f| **f).count();
-    let mut best: Vec<(usize, f32)> = before.iter().map(|b| (inside_count(b), 0.0)).collect();
-    // Each trial only for those still inside somewhere; the strain only for those it helps.
-    let mut stretch_before: Vec<Option<f32>> = vec![None; lifted.len()];
-    let mut active: Vec<usize> = (0..lifted.len()).collect();
-    for times in 1..=LIFTS {
-        let vertices: Vec<usize> = active.iter().map(|&i| lifted[i]).collect();
-        let amount: Vec<f32> =
-            active.iter().map(|&i| ((depth[i] * DEPTH_FACTOR + MARGIN_M) * times as f32).min(most)).collect();
-        let trial = moved(positions, &vertices, &amount, &normals);
-        let after = inside_at(&trial, weights, &vertices, proxy, poses, &posed);
-        let better: Vec<usize> = (0..active.len())
-            .filter(|&a| {
-                let i = active[a];
-                let newly_in = (0..poses.len()).any(|k| !before[i][k] && after[a][k]);
-                !newly_in && inside_count(&after[a]) < best[i].0
-            })
-            .collect();
-        let unknown: Vec<usize> = better.iter().map(|&a| active[a]).filter(|&i| stretch_before[i].is_none()).collect();
-        let unlifted =
-            stretch(positions, weights, &unknown.iter().map(|&i| lifted[i]).collect::<Vec<_>>(), &neighbours, poses);
-        for (&i, st) in unknown.iter().zip(unlifted) {
-            stretch_before[i] = Some(st);
-        }
-        let lifted_stretch =
-            stretch(&trial, weights, &better.iter().map(|&a| vertices[a]).collect::<Vec<_>>(), &neighbours, poses);
-        for (&a, st) in better.iter().zip(lifted_stretch) {
-            let i = active[a];
-            if st <= stretch_before[i].unwrap_or(0.0).max(STRETCH_FLOOR) {
-                best[i] = (inside_count(&after[a]), amount[a]);
+    let neighbours = garment::neighbours(at_rest.len(), &welded);
+    let stretch = |v: usize, p: Vec3| stretch(v, p, at_rest, weights, &neighbours[v], poses);
+    let chosen: Vec<(usize, f32)> = active
+        .par_iter()
+        .enumerate()
+        .filter_map(|(a, (i, amounts))| {
+            let v = lifted[*i];
+            let mut best = (before[*i].iter().filter(|f| **f).count(), 0.0);
+            let mut unlifted = None;
+            for (t, amount) in amounts.iter().enumerate() {
+                let flags = || after.iter().map(|pose| pose[a * LIFTS + t]);
+                let newly_in = flags().zip(&before[*i]).any(|(now, was)| now && !was);
+                let count = flags().filter(|f| *f).count();
+                if best.0 == 0 || newly_in || count >= best.0 {
+                    continue;
+                }
+                let unlifted = *unlifted.get_or_insert_with(|| stretch(v, at_rest[v]));
+                if stretch(v, lifted_to(*i, *amount)) <= f32::max(unlifted, STRETCH_FLOOR) {
+                    best = (count, *amount);
+                }
             }
-        }
-        active.retain(|&i| best[i].0 > 0);
-        if active.is_empty() {
-            break;
-        }
-    }
-    // Per position, how far it is lifted; every copy of it as far.
+            (best.1 > 0.0).then_some((v, best.1))
+        })
+        .collect();
+    // Every copy of a position as far.
     let mut amount = vec![0.0f32; positions.len()];
-    for (&v, (_, a)) in lifted.iter().zip(&best) {
-        amount[v] = *a;
+    for (v, a) in chosen {
+        amount[v] = a;
     }
     let mut count = 0;
     for (v, p) in positions.iter_mut().enumerate() {
@@ -115,46 +123,34 @@ pub fn lift(
     count
 }
 
-/// Per vertex of `vertices`, the largest strain `|ln(l / l0)|` of its edges (to
-/// `neighbours`) over the poses, from `positions` at rest.
+/// The largest strain `|ln(l / l0)|` over `poses` of the edges from vertex `v`, at `p` at
+/// rest, to its `neighbours` (at `positions`).
 fn stretch(
+    v: usize,
+    p: Vec3,
     positions: &[Vec3],
     weights: &garment::GarmentWeights,
-    vertices: &[usize],
-    neighbours: &[Vec<u32>],
+    neighbours: &[u32],
     poses: &[Vec<Mat4>],
-) -> Vec<f32> {
-    vertices
-        .par_iter()
-        .map(|&v| {
-            let mut worst = 0.0f32;
-            for skinning in poses {
-                let at = |u: usize| weights.influences[u].skin_point(positions[u], skinning);
-                let p = at(v);
-                for &n in &neighbours[v] {
-                    let n = n as usize;
-                    let (l0, l) = (positions[v].distance(positions[n]), p.distance(at(n)));
-                    if l0 > 0.0 && l > 0.0 {
-                        worst = worst.max((l / l0).ln().abs());
-                    }
-                }
+) -> f32 {
+    let mut worst = 0.0f32;
+    for skinning in poses {
+        let posed = weights.influences[v].skin_point(p, skinning);
+        for &n in neighbours {
+            let n = n as usize;
+            let l0 = p.distance(positions[n]);
+            let l = posed.distance(weights.influences[n].skin_point(positions[n], skinning));
+            if l0 > 0.0 && l > 0.0 {
+                worst = worst.max((l / l0).ln().abs());
             }
-            worst
-        })
-        .collect()
-}
-
-/// `positions` with each of `vertices` moved out along its normal by its `amount`.
-fn moved(positions: &[Vec3], vertices: &[usize], amount: &[f32], normals: &[Option<Vec3>]) -> Vec<Vec3> {
-    let mut out = positions.to_vec();
-    for (&v, a) in vertices.iter().zip(amount) {
-        out[v] += normals[v].unwrap_or(Vec3::ZERO) * *a;
+        }
     }
-    out
+    worst
 }
 
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at
-/// (`inside`): its distance to the posed surface, at most `most`.
+/// (`inside`) less than `most` deep: its distance to the posed surface; `None` for one that
+/// lies deeper at every such pose, which no lift of at most `most` takes out.
 #[allow(clippy::too_many_arguments)]
 fn depths(
     positions: &[Vec3],
@@ -165,8 +161,8 @@ fn depths(
     poses: &[Vec<Mat4>],
     posed: &[Vec<Vec3>],
     most: f32,
-) -> Vec<f32> {
-    let mut depth = vec![0.0f32; vertices.len()];
+) -> Vec<Option<f32>> {
+    let mut depth: Vec<Option<f32>> = vec![None; vertices.len()];
     for (k, (skinning, surface)) in poses.iter().zip(posed).enumerate() {
         let at: Vec<usize> = (0..vertices.len()).filter(|&i| inside[i][k]).collect();
         if at.is_empty() {
@@ -176,9 +172,11 @@ fn depths(
             at.iter().map(|&i| weights.influences[vertices[i]].skin_point(positions[vertices[i]], skinning)).collect();
         let (lo, hi) = bounds(points.iter().copied());
         let tree = TriangleTree::within(surface, &proxy.triangles, lo - most, hi + most);
-        let found: Vec<f32> = points.par_iter().map(|p| tree.closest(*p, most).map_or(most, |c| c.distance)).collect();
+        let found: Vec<Option<f32>> = points.par_iter().map(|p| tree.closest(*p, most).map(|c| c.distance)).collect();
         for (&i, d) in at.iter().zip(found) {
-            depth[i] = depth[i].max(d);
+            if let Some(d) = d {
+                depth[i] = Some(depth[i].unwrap_or(0.0).max(d));
+            }
         }
     }
     depth
@@ -192,27 +190,6 @@ fn outward(p: Vec3, weights: &garment::GarmentWeights, body: &BodySurface<'_>, v
     let n = (b - a).cross(d - a).normalize_or_zero();
     let n = if (p - c.point).dot(n) < 0.0 { -n } else { n };
     (n != Vec3::ZERO).then_some(n)
-}
-
-/// Per vertex of `vertices`, per pose, whether it lies inside the body (`proxy`, posed as
-/// `posed`) with its weights, from `positions` at rest.
-fn inside_at(
-    positions: &[Vec3],
-    weights: &garment::GarmentWeights,
-    vertices: &[usize],
-    proxy: &Proxy,
-    poses: &[Vec<Mat4>],
-    posed: &[Vec<Vec3>],
-) -> Vec<Vec<bool>> {
-    let mut out = vec![vec![false; poses.len()]; vertices.len()];
-    for (k, (skinning, surface)) in poses.iter().zip(posed).enumerate() {
-        let points: Vec<Vec3> =
-            vertices.par_iter().map(|&v| weights.influences[v].skin_point(positions[v], skinning)).collect();
-        for (o, inside) in out.iter_mut().zip(points_inside_by_parity(surface, &proxy.triangles, &points)) {
-            o[k] = inside;
-        }
-    }
-    out
 }
 
 #[cfg(test)]
@@ -251,8 +228,17 @@ mod tests {
         let proxy = Proxy::new(&body);
         let rest = garment.clone();
         // Stature 10 m: lifts of up to 10 cm.
-        let moved =
-            lift(&mut garment, &[0, 1], &[], &weights, &body, &proxy, std::slice::from_ref(&pose), &[0, 1], 10.0);
+        let moved = lift(
+            &mut garment,
+            &[0, 1],
+            &[],
+            &weights,
+            &body,
+            &proxy,
+            std::slice::from_ref(&pose),
+            &[(0, vec![true]), (1, vec![true])],
+            10.0,
+        );
         assert_eq!(moved, 1);
         assert!(garment[0].z > 1.03 && garment[0].z <= 1.11, "{}", garment[0]);
         assert_eq!((garment[0].x, garment[0].y), (rest[0].x, rest[0].y));

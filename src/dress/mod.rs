@@ -161,7 +161,8 @@ pub fn dress(
 /// it must: a change between neighbours stretches the edge between them. Inside is tested
 /// against `proxy` (the body, or a coarser one for a fine scan); the skin a vertex was
 /// matched to and the skin under it are the body's own. Returns how many vertices changed,
-/// and the vertices that are inside at some pose with the weights they keep.
+/// and the vertices that are inside at some pose with the weights they keep, with whether
+/// they are at each pose.
 fn keep_outside(
     positions: &[Vec3],
     weights: &mut garment::GarmentWeights,
@@ -169,7 +170,7 @@ fn keep_outside(
     proxy: &Proxy,
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
-) -> (usize, Vec<usize>) {
+) -> (usize, Vec<(usize, Vec<bool>)>) {
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let outside_at_rest: Vec<bool> =
         points_inside_by_parity(&proxy.positions, &proxy.triangles, positions).iter().map(|inside| !inside).collect();
@@ -212,11 +213,13 @@ fn keep_outside(
         return (0, Vec::new());
     }
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
+    // And per pose, whether each option (in order) is inside.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
-    for skinning in poses {
-        count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts);
-    }
-    let (mut changed, mut still_inside) = (0, Vec::new());
+    let inside: Vec<Vec<bool>> = poses
+        .iter()
+        .map(|skinning| count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts))
+        .collect();
+    let (mut changed, mut still_inside, mut at) = (0, Vec::new(), 0);
     for ((v, opts), count) in options.iter().zip(&counts) {
         // The first of the fewest: the weights as transferred unless another does better.
         let best = (0..opts.len()).min_by_key(|&k| (count[k], k)).unwrap_or(0);
@@ -225,8 +228,9 @@ fn keep_outside(
             changed += 1;
         }
         if count[best][2] > 0 {
-            still_inside.push(*v);
+            still_inside.push((*v, inside.iter().map(|flags| flags[at + best]).collect()));
         }
+        at += opts.len();
     }
     (changed, still_inside)
 }
@@ -277,7 +281,7 @@ impl<'a> OwnSkin<'a> {
 /// Adds to `counts`, for each vertex of `options` and each of the weights it may take,
 /// whether at the pose `skinning` it has left its skin (it lies inside the body while riding
 /// its skin would not), has passed behind the skin it was matched to, and lies inside the
-/// body: every point and marker in one inside test.
+/// body: every point and marker in one inside test. Returns the last, option after option.
 #[allow(clippy::too_many_arguments)]
 fn count_fates(
     positions: &[Vec3],
@@ -288,7 +292,7 @@ fn count_fates(
     skinning: &[Mat4],
     options: &[(usize, Vec<Influences>)],
     counts: &mut [Vec<[usize; 3]>],
-) {
+) -> Vec<bool> {
     let corner = posed_corner(body, skinning);
     // Where each of a vertex's weights moves it, in order, and whether that is behind its skin.
     let moved: Vec<(Vec3, bool)> = options
@@ -305,7 +309,7 @@ fn count_fates(
     let markers: Vec<Option<Vec3>> =
         options.par_iter().map(|(v, _)| under.at_with(*v, body.triangles, &corner)).collect();
     let points: Vec<Vec3> = moved.iter().map(|m| m.0).chain(markers.iter().flatten().copied()).collect();
-    let inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
+    let mut inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
     let (moved_inside, mut markers_inside) = (&inside[..moved.len()], inside[moved.len()..].iter());
     let mut at = 0;
     for (count, marker) in counts.iter_mut().zip(&markers) {
@@ -319,6 +323,8 @@ fn count_fates(
             at += 1;
         }
     }
+    inside.truncate(moved.len());
+    inside
 }
 
 /// Which side of the matched body triangle's plane (through the closest point) a garment
