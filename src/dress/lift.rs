@@ -1,6 +1,6 @@
 //! Lifting off the skin the garment vertices that no weights keep out of the body: where the
-//! body folds over its own skin in a pose (the front of an ankle as the foot points, the
-//! crease of a bent toe), a vertex that rides its skin is carried into the fold. Moved out at
+//! body folds over its own skin in a pose (hm08's feet in the corpus's T-pose motion, each
+//! coming over its own skin), a vertex that rides its skin is carried into the fold. Moved out at
 //! rest along the normal of the skin it was matched to, by as far as the fold reaches, it
 //! rides its skin that much further out and clears it. The move is kept only where it takes
 //! the vertex out of the body at more of the dressing poses than before and at none fewer,
