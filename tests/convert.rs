@@ -411,6 +411,8 @@ struct GarmentRow {
     under: f64,
     /// Garment strain p99.9 over the body's.
     ratio: f64,
+    /// Positions lifted off the skin at rest.
+    lifted: u64,
 }
 
 fn garment_rows(report: &serde_json::Value) -> Vec<GarmentRow> {
@@ -437,16 +439,18 @@ fn garment_rows(report: &serde_json::Value) -> Vec<GarmentRow> {
             // What leaves its skin is part of what is inside.
             assert!(inside("beyond_skin_worst") <= inside("worst") && inside("beyond_skin_rest") <= rest, "{name}");
             let (under, ratio) = (100.0 * g["under_own_skin_worst"].as_f64().unwrap(), strain(&name) / strain(&body));
-            GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio }
+            let lifted = g["lifted"].as_u64().unwrap();
+            assert!(lifted <= g["vertices"].as_u64().unwrap(), "{name}: {lifted} lifted");
+            GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio, lifted }
         })
         .collect()
 }
 
 fn print_garments(rows: &[GarmentRow]) {
-    for GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio } in rows {
+    for GarmentRow { name, rest, increase, beyond_skin_increase, under, ratio, lifted } in rows {
         println!(
             "    {name:<40} inside {rest:.2}% at rest, +{increase:.2} points at worst (+{beyond_skin_increase:.2} beyond \
-             the skin under it); under its own skin {under:.2}%; strain p99.9 {ratio:.2} x the body's"
+             the skin under it); under its own skin {under:.2}%; strain p99.9 {ratio:.2} x the body's; {lifted} lifted"
         );
     }
 }
@@ -507,6 +511,11 @@ fn makehuman_dressed_with_every_corpus_motion() {
             print_row(&name, &row);
             let rows = garment_rows(&report);
             print_garments(&rows);
+            if motion.file_stem().is_some_and(|m| m == "makehuman_tpose") && *outfit == "shoes" {
+                // Each foot comes over its own skin in the T-pose; lifting clears the shoes.
+                let GarmentRow { increase, lifted, .. } = &rows[0];
+                assert!(*lifted > 0 && *increase <= 1.0, "T-pose shoes: {lifted} lifted, +{increase:.2} points inside");
+            }
             worst_under = rows.iter().map(|r| r.under).fold(worst_under, f64::max);
             worst_beyond = rows.iter().map(|r| r.beyond_skin_increase).fold(worst_beyond, f64::max);
             std::fs::remove_file(&out).unwrap();
