@@ -82,9 +82,10 @@ pub fn lift(
         .collect();
     // Each vertex takes the least lift that leaves it inside at the fewest poses, if fewer
     // than now, and outside wherever it is outside now, and stretches its edges no further.
-    let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(|v| rep(v as usize) as u32)).collect();
-    let neighbours = garment::neighbours(at_rest.len(), &welded);
-    let stretch = |v: usize, p: Vec3| stretch(v, p, at_rest, weights, &neighbours[v], poses);
+    let neighbours = super::welded_neighbours(at_rest.len(), triangles, weld);
+    let stretch = |v: usize, p: Vec3| {
+        super::edge_stretch(at_rest, &weights.influences, &neighbours[v], p, weights.influences[v], poses)
+    };
     let chosen: Vec<(usize, f32)> = active
         .par_iter()
         .enumerate()
@@ -121,31 +122,6 @@ pub fn lift(
         }
     }
     count
-}
-
-/// The largest strain `|ln(l / l0)|` over `poses` of the edges from vertex `v`, at `p` at
-/// rest, to its `neighbours` (at `positions`).
-fn stretch(
-    v: usize,
-    p: Vec3,
-    positions: &[Vec3],
-    weights: &garment::GarmentWeights,
-    neighbours: &[u32],
-    poses: &[Vec<Mat4>],
-) -> f32 {
-    let mut worst = 0.0f32;
-    for skinning in poses {
-        let posed = weights.influences[v].skin_point(p, skinning);
-        for &n in neighbours {
-            let n = n as usize;
-            let l0 = p.distance(positions[n]);
-            let l = posed.distance(weights.influences[n].skin_point(positions[n], skinning));
-            if l0 > 0.0 && l > 0.0 {
-                worst = worst.max((l / l0).ln().abs());
-            }
-        }
-    }
-    worst
 }
 
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at

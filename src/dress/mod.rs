@@ -122,7 +122,8 @@ pub fn dress(
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
-        let (reweighted, still_inside) = keep_outside(&scene, &mut weights, body, &proxy, &own_skin, poses);
+        let (reweighted, still_inside) =
+            keep_outside(&scene, &weld, &g.mesh.triangles, &mut weights, body, &proxy, &own_skin, poses);
         let lifted =
             lift::lift(&mut scene, &weld, &g.mesh.triangles, &weights, body, &proxy, poses, &still_inside, stature_m);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
@@ -163,8 +164,11 @@ pub fn dress(
 /// matched to and the skin under it are the body's own. Returns how many vertices changed,
 /// and the vertices that are inside at some pose with the weights they keep, with whether
 /// they are at each pose.
+#[allow(clippy::too_many_arguments)]
 fn keep_outside(
     positions: &[Vec3],
+    weld: &[u32],
+    triangles: &[[u32; 3]],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
@@ -219,10 +223,27 @@ fn keep_outside(
         .iter()
         .map(|skinning| count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts))
         .collect();
+    // The first of the fewest: the weights as transferred unless another does better, and
+    // tears no edge of the vertex's (all chosen against the neighbours' weights as they are).
+    let neighbours = welded_neighbours(positions.len(), triangles, weld);
+    let stretch = |v: usize, inf: Influences| {
+        edge_stretch(positions, &weights.influences, &neighbours[v], positions[v], inf, poses)
+    };
+    let chosen: Vec<usize> = options
+        .par_iter()
+        .zip(&counts)
+        .map(|((v, opts), count)| {
+            let mut order: Vec<usize> = (0..opts.len()).collect();
+            order.sort_by_key(|&k| (count[k], k));
+            let mut own = None;
+            let mut tears = |k: usize| {
+                stretch(*v, opts[k]) > f32::max(*own.get_or_insert_with(|| stretch(*v, opts[0])), TEAR_STRAIN)
+            };
+            order.into_iter().find(|&k| k == 0 || !tears(k)).unwrap_or(0)
+        })
+        .collect();
     let (mut changed, mut still_inside, mut at) = (0, Vec::new(), 0);
-    for ((v, opts), count) in options.iter().zip(&counts) {
-        // The first of the fewest: the weights as transferred unless another does better.
-        let best = (0..opts.len()).min_by_key(|&k| (count[k], k)).unwrap_or(0);
+    for (((v, opts), count), &best) in options.iter().zip(&counts).zip(&chosen) {
         if best != 0 {
             weights.influences[*v] = opts[best];
             changed += 1;
@@ -233,6 +254,43 @@ fn keep_outside(
         at += opts.len();
     }
     (changed, still_inside)
+}
+
+/// The strain an option may stretch a vertex's edges to (`|ln(l / l0)|`, a factor of 4.5),
+/// unless the weights as transferred stretch them further.
+const TEAR_STRAIN: f32 = 1.5;
+
+/// The largest strain `|ln(l / l0)|` over `poses` of the edges from a vertex at `at` at rest,
+/// with the weights `inf`, to its `neighbours` (at `positions`, with `influences`).
+fn edge_stretch(
+    positions: &[Vec3],
+    influences: &[Influences],
+    neighbours: &[u32],
+    at: Vec3,
+    inf: Influences,
+    poses: &[Vec<Mat4>],
+) -> f32 {
+    let mut worst = 0.0f32;
+    for skinning in poses {
+        let p = inf.skin_point(at, skinning);
+        for &n in neighbours {
+            let n = n as usize;
+            let l0 = at.distance(positions[n]);
+            let l = p.distance(influences[n].skin_point(positions[n], skinning));
+            if l0 > 0.0 && l > 0.0 {
+                worst = worst.max((l / l0).ln().abs());
+            }
+        }
+    }
+    worst
+}
+
+/// Each vertex's neighbours along the edges of `triangles`, copies of a position (`weld`)
+/// taken as one.
+fn welded_neighbours(count: usize, triangles: &[[u32; 3]], weld: &[u32]) -> Vec<Vec<u32>> {
+    let rep = |v: u32| weld.get(v as usize).copied().unwrap_or(v);
+    let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(rep)).collect();
+    garment::neighbours(count, &welded)
 }
 
 /// The body's vertex `k` posed by `skinning`, for the few vertices a test asks for.
