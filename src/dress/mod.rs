@@ -226,8 +226,10 @@ fn keep_outside(
     // The first of the fewest: the weights as transferred unless another does better, and
     // tears no edge of the vertex's (all chosen against the neighbours' weights as they are).
     let neighbours = welded_neighbours(positions.len(), triangles, weld);
+    // A copy of a position has its representative's neighbours, so that copies choose alike.
     let stretch = |v: usize, inf: Influences| {
-        edge_stretch(positions, &weights.influences, &neighbours[v], positions[v], inf, poses)
+        let rep = weld.get(v).map_or(v, |r| *r as usize);
+        edge_stretch(positions, &weights.influences, &neighbours[rep], positions[v], inf, poses)
     };
     let chosen: Vec<usize> = options
         .par_iter()
@@ -286,7 +288,7 @@ fn edge_stretch(
 }
 
 /// Each vertex's neighbours along the edges of `triangles`, copies of a position (`weld`)
-/// taken as one.
+/// taken as one: a representative's are every copy's, the others have none.
 fn welded_neighbours(count: usize, triangles: &[[u32; 3]], weld: &[u32]) -> Vec<Vec<u32>> {
     let rep = |v: u32| weld.get(v as usize).copied().unwrap_or(v);
     let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(rep)).collect();
