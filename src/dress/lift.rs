@@ -33,13 +33,14 @@ const STRETCH_FLOOR: f32 = 0.25;
 /// Lifts those of `still_inside` (garment vertices outside the body at rest that their
 /// weights leave inside it at some of `poses`, with whether they are at each) that lifting
 /// takes out at more poses, keeps out at every pose it was out at, and stretches no further
-/// along the garment's `triangles` (welded by `weld`). Moves `positions` (scene space, rest;
-/// every copy of a position alike) and returns how many positions moved.
+/// along the garment's edges (`neighbours` of each representative of `weld`). Moves
+/// `positions` (scene space, rest; every copy of a position alike) and returns how many
+/// positions moved.
 #[allow(clippy::too_many_arguments)]
 pub fn lift(
     positions: &mut [Vec3],
     weld: &[u32],
-    triangles: &[[u32; 3]],
+    neighbours: &[Vec<u32>],
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
@@ -82,7 +83,6 @@ pub fn lift(
         .collect();
     // Each vertex takes the least lift that leaves it inside at the fewest poses, if fewer
     // than now, and outside wherever it is outside now, and stretches its edges no further.
-    let neighbours = super::welded_neighbours(at_rest.len(), triangles, weld);
     let stretch = |v: usize, p: Vec3| {
         super::edge_stretch(at_rest, &weights.influences, &neighbours[v], p, weights.influences[v], poses)
     };
@@ -207,7 +207,7 @@ mod tests {
         let moved = lift(
             &mut garment,
             &[0, 1],
-            &[],
+            &[Vec::new(), Vec::new()],
             &weights,
             &body,
             &proxy,

@@ -122,10 +122,11 @@ pub fn dress(
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
+        let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
         let (reweighted, still_inside) =
-            keep_outside(&scene, &weld, &g.mesh.triangles, &mut weights, body, &proxy, &own_skin, poses);
+            keep_outside(&scene, &weld, &neighbours, &mut weights, body, &proxy, &own_skin, poses);
         let lifted =
-            lift::lift(&mut scene, &weld, &g.mesh.triangles, &weights, body, &proxy, poses, &still_inside, stature_m);
+            lift::lift(&mut scene, &weld, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
@@ -168,7 +169,7 @@ pub fn dress(
 fn keep_outside(
     positions: &[Vec3],
     weld: &[u32],
-    triangles: &[[u32; 3]],
+    neighbours: &[Vec<u32>],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
@@ -225,7 +226,6 @@ fn keep_outside(
         .collect();
     // The first of the fewest: the weights as transferred unless another does better, and
     // tears no edge of the vertex's (all chosen against the neighbours' weights as they are).
-    let neighbours = welded_neighbours(positions.len(), triangles, weld);
     // A copy of a position has its representative's neighbours, so that copies choose alike.
     let stretch = |v: usize, inf: Influences| {
         let rep = weld.get(v).map_or(v, |r| *r as usize);
