@@ -49,15 +49,20 @@ pub fn lift(
     stature_m: f32,
 ) -> usize {
     let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
-    let normals: Vec<Option<Vec3>> = (0..positions.len()).map(|v| outward(positions[v], weights, body, v)).collect();
-    let (lifted, before): (Vec<usize>, Vec<Vec<bool>>) =
-        still_inside.iter().filter(|(v, _)| rep(*v) == *v && normals[*v].is_some()).cloned().unzip();
+    // The representatives among them, with the outward normal of their matched skin.
+    let candidates: Vec<(usize, Vec3, &[bool])> = still_inside
+        .iter()
+        .filter(|(v, _)| rep(*v) == *v)
+        .filter_map(|(v, flags)| Some((*v, outward(positions[*v], weights, body, *v)?, flags.as_slice())))
+        .collect();
+    let lifted: Vec<usize> = candidates.iter().map(|c| c.0).collect();
+    let normals: Vec<Vec3> = candidates.iter().map(|c| c.1).collect();
+    let before: Vec<&[bool]> = candidates.iter().map(|c| c.2).collect();
     if lifted.is_empty() {
         return 0;
     }
     let most = MOST_FRACTION * stature_m;
-    let posed: Vec<Vec<Vec3>> = poses.iter().map(|s| proxy.posed(s)).collect();
-    let depth = depths(positions, weights, &lifted, &before, proxy, poses, &posed, most);
+    let depth = depths(positions, weights, &lifted, &before, proxy, poses, most);
     // Lifts of one to three times the depth (and the margin), at most [`MOST_FRACTION`], of
     // those a lift may take out; every lift of every vertex at a pose in one inside test.
     let active: Vec<(usize, [f32; LIFTS])> = (0..lifted.len())
@@ -67,10 +72,10 @@ pub fn lift(
         })
         .collect();
     let at_rest: &[Vec3] = positions;
-    let lifted_to = |i: usize, amount: f32| at_rest[lifted[i]] + normals[lifted[i]].unwrap_or(Vec3::ZERO) * amount;
+    let lifted_to = |i: usize, amount: f32| at_rest[lifted[i]] + normals[i] * amount;
     let after: Vec<Vec<bool>> = poses
         .iter()
-        .zip(&posed)
+        .zip(&proxy.posed)
         .map(|(skinning, surface)| {
             let points: Vec<Vec3> = active
                 .par_iter()
@@ -86,7 +91,7 @@ pub fn lift(
     let stretch = |v: usize, p: Vec3| {
         super::edge_stretch(at_rest, &weights.influences, &neighbours[v], p, weights.influences[v], poses)
     };
-    let chosen: Vec<(usize, f32)> = active
+    let chosen: Vec<(usize, Vec3)> = active
         .par_iter()
         .enumerate()
         .filter_map(|(a, (i, amounts))| {
@@ -95,7 +100,7 @@ pub fn lift(
             let mut unlifted = None;
             for (t, amount) in amounts.iter().enumerate() {
                 let flags = || after.iter().map(|pose| pose[a * LIFTS + t]);
-                let newly_in = flags().zip(&before[*i]).any(|(now, was)| now && !was);
+                let newly_in = flags().zip(before[*i]).any(|(now, was)| now && !was);
                 let count = flags().filter(|f| *f).count();
                 if best.0 == 0 || newly_in || count >= best.0 {
                     continue;
@@ -105,19 +110,18 @@ pub fn lift(
                     best = (count, *amount);
                 }
             }
-            (best.1 > 0.0).then_some((v, best.1))
+            (best.1 > 0.0).then_some((v, normals[*i] * best.1))
         })
         .collect();
     // Every copy of a position as far.
-    let mut amount = vec![0.0f32; positions.len()];
-    for (v, a) in chosen {
-        amount[v] = a;
+    let mut shift = vec![None; positions.len()];
+    for (v, by) in chosen {
+        shift[v] = Some(by);
     }
     let mut count = 0;
     for (v, p) in positions.iter_mut().enumerate() {
-        let r = rep(v);
-        if let (true, Some(n)) = (amount[r] > 0.0, normals[r]) {
-            *p += n * amount[r];
+        if let Some(by) = shift[rep(v)] {
+            *p += by;
             count += 1;
         }
     }
@@ -127,19 +131,17 @@ pub fn lift(
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at
 /// (`inside`) less than `most` deep: its distance to the posed surface; `None` for one that
 /// lies deeper at every such pose, which no lift of at most `most` takes out.
-#[allow(clippy::too_many_arguments)]
 fn depths(
     positions: &[Vec3],
     weights: &garment::GarmentWeights,
     vertices: &[usize],
-    inside: &[Vec<bool>],
+    inside: &[&[bool]],
     proxy: &Proxy,
     poses: &[Vec<Mat4>],
-    posed: &[Vec<Vec3>],
     most: f32,
 ) -> Vec<Option<f32>> {
     let mut depth: Vec<Option<f32>> = vec![None; vertices.len()];
-    for (k, (skinning, surface)) in poses.iter().zip(posed).enumerate() {
+    for (k, (skinning, surface)) in poses.iter().zip(&proxy.posed).enumerate() {
         let at: Vec<usize> = (0..vertices.len()).filter(|&i| inside[i][k]).collect();
         if at.is_empty() {
             continue;
@@ -201,7 +203,7 @@ mod tests {
         };
         let pose =
             vec![Mat4::IDENTITY, Mat4::from_translation(-0.03 * Vec3::Z), Mat4::from_translation(-0.6 * Vec3::Z)];
-        let proxy = Proxy::new(&body);
+        let proxy = Proxy::new(&body, std::slice::from_ref(&pose));
         let rest = garment.clone();
         // Stature 10 m: lifts of up to 10 cm.
         let moved = lift(

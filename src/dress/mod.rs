@@ -113,7 +113,7 @@ pub fn dress(
     if garments.is_empty() {
         return (meshes, reports);
     }
-    let proxy = Proxy::new(body);
+    let proxy = Proxy::new(body, poses);
     for g in garments {
         let mut scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
@@ -124,7 +124,7 @@ pub fn dress(
         let own_skin = OwnSkin::new(&scene, &weights, body);
         let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
         let (reweighted, still_inside) =
-            keep_outside(&scene, &weld, &neighbours, &mut weights, body, &proxy, &own_skin, poses);
+            keep_outside(&scene, &neighbours, &mut weights, body, &proxy, &own_skin, poses);
         let lifted =
             lift::lift(&mut scene, &weld, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
@@ -165,10 +165,8 @@ pub fn dress(
 /// matched to and the skin under it are the body's own. Returns how many vertices changed,
 /// and the vertices that are inside at some pose with the weights they keep, with whether
 /// they are at each pose.
-#[allow(clippy::too_many_arguments)]
 fn keep_outside(
     positions: &[Vec3],
-    weld: &[u32],
     neighbours: &[Vec<u32>],
     weights: &mut garment::GarmentWeights,
     body: &BodySurface<'_>,
@@ -182,7 +180,7 @@ fn keep_outside(
     // First the vertices some pose pushes inside, or behind their skin, with their own weights.
     let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
     let mut pushed = vec![false; positions.len()];
-    for skinning in poses {
+    for (skinning, surface) in poses.iter().zip(&proxy.posed) {
         let corner = posed_corner(body, skinning);
         let moved: Vec<(Vec3, bool)> = watched
             .par_iter()
@@ -192,7 +190,7 @@ fn keep_outside(
             })
             .collect();
         let points: Vec<Vec3> = moved.iter().map(|m| m.0).collect();
-        let inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
+        let inside = points_inside_by_parity(surface, &proxy.triangles, &points);
         for ((&v, inside), (_, behind)) in watched.iter().zip(inside).zip(&moved) {
             pushed[v] |= inside || *behind;
         }
@@ -222,14 +220,15 @@ fn keep_outside(
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
     let inside: Vec<Vec<bool>> = poses
         .iter()
-        .map(|skinning| count_fates(positions, body, proxy, &under, own_skin, skinning, &options, &mut counts))
+        .zip(&proxy.posed)
+        .map(|(skinning, surface)| {
+            count_fates(positions, body, proxy, surface, &under, own_skin, skinning, &options, &mut counts)
+        })
         .collect();
     // The first of the fewest: the weights as transferred unless another does better, and
     // tears no edge of the vertex's (all chosen against the neighbours' weights as they are).
-    // A copy of a position has its representative's neighbours, so that copies choose alike.
     let stretch = |v: usize, inf: Influences| {
-        let rep = weld.get(v).map_or(v, |r| *r as usize);
-        edge_stretch(positions, &weights.influences, &neighbours[rep], positions[v], inf, poses)
+        edge_stretch(positions, &weights.influences, &neighbours[v], positions[v], inf, poses)
     };
     let chosen: Vec<usize> = options
         .par_iter()
@@ -288,11 +287,18 @@ fn edge_stretch(
 }
 
 /// Each vertex's neighbours along the edges of `triangles`, copies of a position (`weld`)
-/// taken as one: a representative's are every copy's, the others have none.
+/// taken as one: every copy has the same neighbours (their representatives), so that
+/// copies measure their edges alike.
 fn welded_neighbours(count: usize, triangles: &[[u32; 3]], weld: &[u32]) -> Vec<Vec<u32>> {
-    let rep = |v: u32| weld.get(v as usize).copied().unwrap_or(v);
-    let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(rep)).collect();
-    garment::neighbours(count, &welded)
+    let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
+    let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(|v| rep(v as usize) as u32)).collect();
+    let mut neighbours = garment::neighbours(count, &welded);
+    for v in 0..count {
+        if rep(v) != v {
+            neighbours[v] = neighbours[rep(v)].clone();
+        }
+    }
+    neighbours
 }
 
 /// The body's vertex `k` posed by `skinning`, for the few vertices a test asks for.
@@ -341,12 +347,14 @@ impl<'a> OwnSkin<'a> {
 /// Adds to `counts`, for each vertex of `options` and each of the weights it may take,
 /// whether at the pose `skinning` it has left its skin (it lies inside the body while riding
 /// its skin would not), has passed behind the skin it was matched to, and lies inside the
-/// body: every point and marker in one inside test. Returns the last, option after option.
+/// body (`proxy`, at this pose `surface`): every point and marker in one inside test.
+/// Returns the last, option after option.
 #[allow(clippy::too_many_arguments)]
 fn count_fates(
     positions: &[Vec3],
     body: &BodySurface<'_>,
     proxy: &Proxy,
+    surface: &[Vec3],
     under: &SkinUnder,
     own_skin: &OwnSkin<'_>,
     skinning: &[Mat4],
@@ -369,7 +377,7 @@ fn count_fates(
     let markers: Vec<Option<Vec3>> =
         options.par_iter().map(|(v, _)| under.at_with(*v, body.triangles, &corner)).collect();
     let points: Vec<Vec3> = moved.iter().map(|m| m.0).chain(markers.iter().flatten().copied()).collect();
-    let mut inside = points_inside_by_parity(&proxy.posed(skinning), &proxy.triangles, &points);
+    let mut inside = points_inside_by_parity(surface, &proxy.triangles, &points);
     let (moved_inside, mut markers_inside) = (&inside[..moved.len()], inside[moved.len()..].iter());
     let mut at = 0;
     for (count, marker) in counts.iter_mut().zip(&markers) {

@@ -14,7 +14,7 @@
 //! Bodies of up to [`FINE_ABOVE`] triangles are tested as they are. The check always tests
 //! the body itself.
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
 use crate::skin::garment::BodySurface;
@@ -26,7 +26,8 @@ pub const FINE_ABOVE: usize = 1 << 18;
 /// About how many cells of the body's surface the merged body keeps.
 pub const CELLS: f32 = 131_072.0;
 
-/// The surface the garments are kept out of: the body's, or a merged one.
+/// The surface the garments are kept out of: the body's, or a merged one, at rest and at
+/// each dressing pose.
 #[derive(Debug, Clone)]
 pub struct Proxy {
     /// Rest positions.
@@ -35,33 +36,40 @@ pub struct Proxy {
     pub influences: Vec<Influences>,
     /// The closed surface.
     pub triangles: Vec<[u32; 3]>,
+    /// The positions at each dressing pose, made once for every garment and every test.
+    pub posed: Vec<Vec<Vec3>>,
 }
 
 impl Proxy {
     /// The body as it is, if it has at most [`FINE_ABOVE`] triangles, else merged by cells
-    /// of an edge chosen so that its surface covers about [`CELLS`] of them.
-    pub fn new(body: &BodySurface<'_>) -> Proxy {
-        if body.triangles.len() <= FINE_ABOVE {
-            return Proxy {
+    /// of an edge chosen so that its surface covers about [`CELLS`] of them; posed at each
+    /// of `poses` (skinning matrices, one per joint).
+    pub fn new(body: &BodySurface<'_>, poses: &[Vec<Mat4>]) -> Proxy {
+        let mut proxy = if body.triangles.len() <= FINE_ABOVE {
+            Proxy {
                 positions: body.positions.to_vec(),
                 influences: body.influences.to_vec(),
                 triangles: body.triangles.to_vec(),
-            };
-        }
-        let area: f32 = body
-            .triangles
-            .par_iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| body.positions[v as usize]);
-                0.5 * (b - a).cross(c - a).length()
+                posed: Vec::new(),
+            }
+        } else {
+            let area: f32 = body
+                .triangles
+                .par_iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| body.positions[v as usize]);
+                    0.5 * (b - a).cross(c - a).length()
+                })
+                .sum();
+            merged(body, (area / CELLS).sqrt())
+        };
+        proxy.posed = poses
+            .iter()
+            .map(|skinning| {
+                proxy.positions.par_iter().zip(&proxy.influences).map(|(p, inf)| inf.skin_point(*p, skinning)).collect()
             })
-            .sum();
-        merged(body, (area / CELLS).sqrt())
-    }
-
-    /// The rest positions posed by `skinning` (one matrix per joint).
-    pub fn posed(&self, skinning: &[glam::Mat4]) -> Vec<Vec3> {
-        self.positions.par_iter().zip(&self.influences).map(|(p, inf)| inf.skin_point(*p, skinning)).collect()
+            .collect();
+        proxy
     }
 }
 
@@ -104,7 +112,7 @@ fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
             (a != b && b != c && c != a).then_some([a, b, c])
         })
         .collect();
-    Proxy { positions, influences, triangles }
+    Proxy { positions, influences, triangles, posed: Vec::new() }
 }
 
 #[cfg(test)]
@@ -143,6 +151,8 @@ mod tests {
             assert_eq!(inside, k % 2 == 0, "{p}");
         }
         // A body small enough is kept as it is.
-        assert_eq!(Proxy::new(&body).triangles, triangles);
+        let proxy = Proxy::new(&body, &[vec![Mat4::from_translation(Vec3::X)]]);
+        assert_eq!(proxy.triangles, triangles);
+        assert_eq!(proxy.posed[0][1], positions[1] + Vec3::X);
     }
 }
