@@ -53,14 +53,21 @@ impl Proxy {
                 posed: Vec::new(),
             }
         } else {
-            let area: f32 = body
+            // Summed in fixed runs, then the runs in order: the same cell on any number of
+            // threads (a parallel sum of floats adds in the order the threads split it).
+            let runs: Vec<f64> = body
                 .triangles
-                .par_iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|v| body.positions[v as usize]);
-                    0.5 * (b - a).cross(c - a).length()
+                .par_chunks(1 << 14)
+                .map(|run| {
+                    run.iter()
+                        .map(|t| {
+                            let [a, b, c] = t.map(|v| body.positions[v as usize]);
+                            f64::from(0.5 * (b - a).cross(c - a).length())
+                        })
+                        .sum::<f64>()
                 })
-                .sum();
+                .collect();
+            let area = runs.iter().sum::<f64>() as f32;
             merged(body, (area / CELLS).sqrt())
         };
         proxy.posed = poses
