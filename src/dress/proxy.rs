@@ -162,4 +162,19 @@ mod tests {
         assert_eq!(proxy.triangles, triangles);
         assert_eq!(proxy.posed[0][1], positions[1] + Vec3::X);
     }
+
+    #[test]
+    fn a_fine_body_merges_alike_on_any_number_of_threads() {
+        let (positions, triangles) = unit_sphere(400, 400);
+        assert!(triangles.len() > FINE_ABOVE);
+        let influences = vec![Influences::single(0); positions.len()];
+        let body = BodySurface { positions: &positions, triangles: &triangles, influences: &influences };
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+            pool.install(|| Proxy::new(&body, &[]))
+        };
+        let (one, three) = (on(1), on(3));
+        assert!(one.triangles.len() < triangles.len());
+        assert_eq!((one.positions, one.triangles), (three.positions, three.triangles));
+    }
 }
