@@ -26,8 +26,8 @@ pub fn trousers(params: &Params, vertices: usize) -> Body {
         shell: Some(shell),
         ..body
     };
-    // The legs and hips are about a third of a body's area.
-    let area = 0.2 * h * h;
+    // The shell over the hips and legs is about 0.26 h^2, two fifths of a body's area.
+    let area = 0.264 * h * h;
     let cell = (area / (vertices.max(500) as f32 / 4.1)).sqrt();
     let (positions, triangles) = polygonise(&d, cell);
     // The cut ends are caps on the two planes; without them the trousers are open there.
