@@ -86,6 +86,16 @@ impl<'a> TriangleTree<'a> {
         TriangleTree { positions, triangles, nodes, order }
     }
 
+    /// The mesh's vertices.
+    pub fn positions(&self) -> &'a [Vec3] {
+        self.positions
+    }
+
+    /// The mesh's triangles, all of them (the tree's answers number them).
+    pub fn triangles(&self) -> &'a [[u32; 3]] {
+        self.triangles
+    }
+
     /// The closest point of the mesh to `p` no farther than `limit` (which may be infinite),
     /// if any; of triangles equally close, the lowest numbered, so that a tree over fewer of
     /// the triangles gives the same answer wherever it holds the nearest.

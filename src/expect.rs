@@ -19,6 +19,7 @@ use serde::Serialize;
 use crate::bvh::pose::{self, Transform};
 use crate::bvh::Bvh;
 use crate::check::{self, FileReport, InsideReport, StrainReport};
+use crate::closest::{bounds, TriangleTree};
 use crate::error::{Error, Mismatch, Result};
 use crate::export::SkinnedMesh;
 use crate::fit::Fit;
@@ -274,13 +275,16 @@ struct GarmentsInside<'a> {
     /// The body as stored, then the garments.
     stored: &'a [&'a [Vec3]],
     under: Vec<check::under::SkinUnder>,
+    /// Per garment, the body's triangles its skin may be found in, once asked for.
+    trees: Vec<Option<TriangleTree<'a>>>,
     reports: Vec<InsideReport>,
 }
 
 impl<'a> GarmentsInside<'a> {
-    fn new(stored: &'a [&'a [Vec3]], surface: &[[u32; 3]]) -> GarmentsInside<'a> {
+    fn new(stored: &'a [&'a [Vec3]], surface: &'a [[u32; 3]]) -> GarmentsInside<'a> {
         let under = stored[1..].iter().map(|g| check::under::SkinUnder::unknown(stored[0], surface, g.len())).collect();
-        let mut inside = GarmentsInside { stored, under, reports: Vec::new() };
+        let trees = stored[1..].iter().map(|_| None).collect();
+        let mut inside = GarmentsInside { stored, under, trees, reports: Vec::new() };
         inside.reports = inside
             .shares(stored, surface)
             .into_iter()
@@ -292,7 +296,7 @@ impl<'a> GarmentsInside<'a> {
     /// Each garment's share inside the body posed as `posed` (the body first), all of it and
     /// beyond the skin under it: every garment's vertices in one inside test, then the
     /// markers of those inside in another.
-    fn shares<V: AsRef<[Vec3]>>(&mut self, posed: &[V], surface: &[[u32; 3]]) -> Vec<(f32, f32)> {
+    fn shares<V: AsRef<[Vec3]>>(&mut self, posed: &[V], surface: &'a [[u32; 3]]) -> Vec<(f32, f32)> {
         let body = posed[0].as_ref();
         let garments: Vec<&[Vec3]> = posed[1..].iter().map(AsRef::as_ref).collect();
         let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
@@ -305,7 +309,14 @@ impl<'a> GarmentsInside<'a> {
             let found: Vec<usize> = (0..g.len()).filter(|&v| inside[at + v]).collect();
             at += g.len();
             all[k] = found.len();
-            self.under[k].find(self.stored[0], surface, self.stored[k + 1], &found);
+            if !found.is_empty() {
+                let (body_rest, garment_rest, under) = (self.stored[0], self.stored[k + 1], &mut self.under[k]);
+                let tree = self.trees[k].get_or_insert_with(|| {
+                    let (lo, hi) = bounds(garment_rest.iter().copied());
+                    under.tree(body_rest, surface, lo, hi)
+                });
+                under.find_in(tree, garment_rest, &found);
+            }
             for v in found {
                 if let Some(m) = self.under[k].at(v, body, surface) {
                     which.push(k);
@@ -329,7 +340,7 @@ impl<'a> GarmentsInside<'a> {
             .collect()
     }
 
-    fn add(&mut self, posed: &[Vec<Vec3>], surface: &[[u32; 3]], time: f32) {
+    fn add(&mut self, posed: &[Vec<Vec3>], surface: &'a [[u32; 3]], time: f32) {
         let shares = self.shares(posed, surface);
         for (report, (all, beyond)) in self.reports.iter_mut().zip(shares) {
             report.add(all, beyond, time);

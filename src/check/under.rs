@@ -66,14 +66,28 @@ impl SkinUnder {
     /// looked for, as [`SkinUnder::new`] does for all.
     pub fn find(&mut self, body: &[Vec3], surface: &[[u32; 3]], garment: &[Vec3], vertices: &[usize]) {
         let todo: Vec<usize> = vertices.iter().copied().filter(|&v| !self.known[v]).collect();
-        if todo.is_empty() {
-            return;
+        if !todo.is_empty() {
+            let (lo, hi) = bounds(todo.iter().map(|&v| garment[v]));
+            self.find_in(&self.tree(body, surface, lo, hi), garment, &todo);
         }
-        let (lo, hi) = bounds(todo.iter().map(|&v| garment[v]));
-        let tree = TriangleTree::within(body, surface, lo - self.reach, hi + self.reach);
+    }
+
+    /// The tree of the body's triangles that vertices between `lo` and `hi` may have under
+    /// them, for [`SkinUnder::find_in`].
+    pub fn tree<'a>(&self, body: &'a [Vec3], surface: &'a [[u32; 3]], lo: Vec3, hi: Vec3) -> TriangleTree<'a> {
+        TriangleTree::within(body, surface, lo - self.reach, hi + self.reach)
+    }
+
+    /// As [`SkinUnder::find`], in `tree` ([`SkinUnder::tree`] over a box that holds the
+    /// vertices): a caller that asks again and again builds it once.
+    pub fn find_in(&mut self, tree: &TriangleTree<'_>, garment: &[Vec3], vertices: &[usize]) {
+        let todo: Vec<usize> = vertices.iter().copied().filter(|&v| !self.known[v]).collect();
         let found: Vec<Option<Marker>> = todo
             .par_iter()
-            .map(|&v| Some(marker(body, surface, garment[v], &tree.closest(garment[v], self.reach)?)))
+            .map(|&v| {
+                let c = tree.closest(garment[v], self.reach)?;
+                Some(marker(tree.positions(), tree.triangles(), garment[v], &c))
+            })
             .collect();
         for (v, m) in todo.into_iter().zip(found) {
             (self.markers[v], self.known[v]) = (m, true);
