@@ -175,3 +175,43 @@ fn measure_rejects_a_body_lying_along_the_given_up() {
         "{err}"
     );
 }
+
+/// A garment in other units than the scan (the sample's trousers in centimetres) lies off the
+/// body: the conversion says so, naming the file; the trousers as made draw no warning.
+#[test]
+fn a_garment_off_the_body_is_warned_of() {
+    let dir = std::env::temp_dir().join(format!("bvh2gltf-cli-garment-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(crate::util::root().join("samples/trousers.obj")).unwrap();
+    let in_cm: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(xyz) => {
+                let v: Vec<f64> = xyz.split_whitespace().map(|c| c.parse::<f64>().unwrap() * 100.0).collect();
+                format!("v {} {} {}\n", v[0], v[1], v[2])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let garment = dir.join("trousers_cm.obj");
+    std::fs::write(&garment, in_cm).unwrap();
+    let convert = |garment: &str| {
+        let out = dir.join("dressed.glb");
+        let o = run(&[
+            "samples/mannequin.obj",
+            "samples/dance.bvh",
+            out.to_str().unwrap(),
+            "--garment",
+            garment,
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stderr).unwrap()
+    };
+    let err = convert(garment.to_str().unwrap());
+    let line = err.lines().find(|l| l.contains("lie on the body")).unwrap_or_else(|| panic!("no warning: {err}"));
+    assert!(line.starts_with(&format!("bvh2gltf: warning: {}: only 0 of its ", garment.display())), "{line}");
+    let err = convert("samples/trousers.obj");
+    assert!(!err.contains("lie on the body"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

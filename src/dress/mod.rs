@@ -117,6 +117,9 @@ pub fn dress(
     for g in garments {
         let mut scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
         let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
+        if let Some(w) = few_matched(weights.matched_count(), scene.len(), stature_m) {
+            warnings.push(format!("{}: {w}", g.path.display()));
+        }
         // A coarse garment samples the body's blend at few points, as a coarse body does.
         let weld = g.mesh.welded();
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
@@ -148,6 +151,19 @@ pub fn dress(
         meshes.push(mesh);
     }
     (meshes, reports)
+}
+
+/// The warning for a garment of which fewer than half the vertices lie on the body (within
+/// [`garment::MATCH_DISTANCE`] of stature, normals agreeing): most likely it is not in the
+/// scan's coordinates and units, and its weights are guesses.
+fn few_matched(matched: usize, vertices: usize, stature_m: f32) -> Option<String> {
+    (2 * matched < vertices).then(|| {
+        format!(
+            "only {matched} of its {vertices} vertices lie on the body (within {:.1} cm of it, facing alike) and most \
+             of its weights are guessed: a garment must be given in the scan's own coordinates and units",
+            100.0 * garment::MATCH_DISTANCE * stature_m
+        )
+    })
 }
 
 /// Keeps a garment out of the body as far as its weights can. Every vertex outside the body at
