@@ -136,6 +136,21 @@ pub fn survey(path: &Path, given: Given) -> Result<(Body, Survey)> {
     survey_mesh(&mesh, path, given)
 }
 
+/// The warning for units given by a flag that make the body no person 1.0 to 2.2 m tall,
+/// with the units that would.
+fn given_units_warning(orientation: &orient::Orientation) -> Option<String> {
+    let (units, height) = (orientation.units, orientation.height_file_units);
+    let fits = Units::for_height(height);
+    if orientation.units_source != Source::Given || fits == Some(units) {
+        return None;
+    }
+    let tall = format!("with --units {} the body is {:.3} m tall", units.name(), height * units.metres());
+    Some(match fits {
+        Some(other) => format!("{tall}; in {} it would be a person 1.0 to 2.2 m tall", other.name()),
+        None => format!("{tall}, not a person 1.0 to 2.2 m tall in any of m, dm, cm, mm or in"),
+    })
+}
+
 /// Measures a mesh already read; `path` names it in errors.
 ///
 /// # Errors
@@ -204,6 +219,9 @@ pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, 
             orientation.units.name(),
             orientation.up
         ));
+    }
+    if let Some(w) = given_units_warning(&orientation) {
+        warnings.push(w);
     }
     if comps.pieces.len() > 1 {
         warnings

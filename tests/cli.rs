@@ -215,3 +215,22 @@ fn a_garment_off_the_body_is_warned_of() {
     assert!(!err.contains("lie on the body"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Units given by a flag that make the body a doll are taken, with a warning that names the
+/// units that make it a person; the right units draw none.
+#[test]
+fn given_units_that_make_no_person_are_warned_of() {
+    let out = run(&["measure", "samples/mannequin.obj", "--units", "cm"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.lines().any(|l| {
+            l
+            == "bvh2gltf: warning: samples/mannequin.obj: with --units cm the body is 0.017 m tall; in m it would be a \
+                person 1.0 to 2.2 m tall"
+        }),
+        "{err}"
+    );
+    let out = run(&["measure", "samples/mannequin.obj", "--units", "m"]);
+    assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("--units"));
+}
