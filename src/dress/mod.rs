@@ -153,11 +153,12 @@ pub fn dress(
     (meshes, reports)
 }
 
-/// The warning for a garment of which fewer than half the vertices lie on the body (within
-/// [`garment::MATCH_DISTANCE`] of stature, normals agreeing): most likely it is not in the
-/// scan's coordinates and units, and its weights are guesses.
+/// The warning for a garment of which fewer than a tenth of the vertices lie on the body
+/// (within [`garment::MATCH_DISTANCE`] of stature, normals agreeing): most likely it is not
+/// in the scan's coordinates and units, and its weights are guesses. (A loose garment, a
+/// skirt or a cape, has most of its vertices off the body but its waist or shoulders on it.)
 fn few_matched(matched: usize, vertices: usize, stature_m: f32) -> Option<String> {
-    (2 * matched < vertices).then(|| {
+    (10 * matched < vertices).then(|| {
         format!(
             "only {matched} of its {vertices} vertices lie on the body (within {:.1} cm of it, facing alike) and most \
              of its weights are guessed: a garment must be given in the scan's own coordinates and units",
