@@ -489,6 +489,56 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
 }
 
 #[test]
+fn a_fine_garment_is_kept_out_as_well_as_a_coarse_one() {
+    // The sample trousers (8,059 vertices, kept out vertex by vertex) and the same trousers
+    // at 40,000 vertices (kept out by clusters of about five), on the mannequin dancing: the
+    // fine ones go no further into the body, nor under their own skin.
+    use bvh2gltf::synth::body::{sample_params, to_obj_named, trousers};
+    let dir = temp_dir("fine-garment");
+    let fine = dir.join("fine.obj");
+    std::fs::write(&fine, to_obj_named(&trousers(&sample_params(), 40_000), &bvh2gltf::space::Frame::IDENTITY, "fine"))
+        .unwrap();
+    let dressed = |garment: PathBuf| {
+        let options = bvh2gltf::convert::Options {
+            scan: root().join("samples/mannequin.obj"),
+            bvh: root().join("samples/dance.bvh"),
+            out: dir.join("out.glb"),
+            garments: vec![garment],
+            ..Default::default()
+        };
+        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
+        assert!(report.check.passed);
+        let g = &report.garments[0];
+        let inside = g.inside.unwrap();
+        let strain = |k: usize| report.check.strain[k].1.p999;
+        println!(
+            "{} vertices: +{:.2} points inside at worst (+{:.2} beyond the skin), under its own skin {:.2}%, strain \
+             p99.9 {:.2} x the body's, {} reweighted, {} lifted",
+            g.vertices,
+            inside.increase_points(),
+            inside.beyond_skin_increase_points(),
+            100.0 * g.under_own_skin_worst,
+            strain(1) / strain(0),
+            g.reweighted,
+            g.lifted
+        );
+        (g.vertices, inside, g.under_own_skin_worst, strain(1) / strain(0))
+    };
+    let (coarse_vertices, coarse, coarse_under, coarse_ratio) = dressed(root().join("samples/trousers.obj"));
+    let (fine_vertices, fine_inside, fine_under, fine_ratio) = dressed(fine);
+    assert!(
+        coarse_vertices <= bvh2gltf::dress::clusters::SAMPLES && fine_vertices > 4 * bvh2gltf::dress::clusters::SAMPLES
+    );
+    assert!(fine_inside.increase_points() <= f32::max(1.0, coarse.increase_points() + 0.5), "{fine_inside:?}");
+    assert!(fine_inside.beyond_skin_increase_points() <= coarse.beyond_skin_increase_points() + 0.5, "{fine_inside:?}");
+    assert!(fine_under <= coarse_under + 0.005, "under its own skin: {fine_under} against {coarse_under}");
+    // The finer garment's strain is not the clusters' doing: it resolves folds the coarse one
+    // spans, and it is printed for the record.
+    println!("strain p99.9 over the body's: {fine_ratio:.2} fine, {coarse_ratio:.2} coarse");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn makehuman_dressed_with_every_corpus_motion() {
     let test = "makehuman_dressed_with_every_corpus_motion";
     let Some(corpus) = corpus(test) else { return };

@@ -30,16 +30,15 @@ const LIFTS: usize = 3;
 /// A lift may stretch a vertex's edges up to this strain, or as far as they stretch unlifted.
 const STRETCH_FLOOR: f32 = 0.25;
 
-/// Lifts those of `still_inside` (garment vertices outside the body at rest that their
-/// weights leave inside it at some of `poses`, with whether they are at each) that lifting
-/// takes out at more poses, keeps out at every pose it was out at, and stretches no further
-/// along the garment's edges (`neighbours` of each representative of `weld`). Moves
-/// `positions` (scene space, rest; every copy of a position alike) and returns how many
-/// positions moved.
+/// How far to lift those of `still_inside` (garment vertices outside the body at rest that
+/// their weights leave inside it at some of `poses`, with whether they are at each) that
+/// lifting takes out at more poses, keeps out at every pose it was out at, and stretches no
+/// further along the garment's edges (`neighbours`): the vertices, ascending, with how far
+/// each is to be moved along the normal of its matched skin ([`outward`]) from `positions`
+/// (scene space, rest).
 #[allow(clippy::too_many_arguments)]
 pub fn lift(
-    positions: &mut [Vec3],
-    weld: &[u32],
+    positions: &[Vec3],
     neighbours: &[Vec<u32>],
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
@@ -47,19 +46,17 @@ pub fn lift(
     poses: &[Vec<Mat4>],
     still_inside: &[(usize, Vec<bool>)],
     stature_m: f32,
-) -> usize {
-    let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
-    // The representatives among them, with the outward normal of their matched skin.
+) -> Vec<(usize, f32)> {
+    // Those with the outward normal of their matched skin.
     let candidates: Vec<(usize, Vec3, &[bool])> = still_inside
         .iter()
-        .filter(|(v, _)| rep(*v) == *v)
         .filter_map(|(v, flags)| Some((*v, outward(positions[*v], weights, body, *v)?, flags.as_slice())))
         .collect();
     let lifted: Vec<usize> = candidates.iter().map(|c| c.0).collect();
     let normals: Vec<Vec3> = candidates.iter().map(|c| c.1).collect();
     let before: Vec<&[bool]> = candidates.iter().map(|c| c.2).collect();
     if lifted.is_empty() {
-        return 0;
+        return Vec::new();
     }
     let most = MOST_FRACTION * stature_m;
     let depth = depths(positions, weights, &lifted, &before, proxy, poses, most);
@@ -91,7 +88,7 @@ pub fn lift(
     let stretch = |v: usize, p: Vec3| {
         super::edge_stretch(at_rest, &weights.influences, &neighbours[v], p, weights.influences[v], poses)
     };
-    let chosen: Vec<(usize, Vec3)> = active
+    active
         .par_iter()
         .enumerate()
         .filter_map(|(a, (i, amounts))| {
@@ -110,22 +107,9 @@ pub fn lift(
                     best = (count, *amount);
                 }
             }
-            (best.1 > 0.0).then_some((v, normals[*i] * best.1))
+            (best.1 > 0.0).then_some((v, best.1))
         })
-        .collect();
-    // Every copy of a position as far.
-    let mut shift = vec![None; positions.len()];
-    for (v, by) in chosen {
-        shift[v] = Some(by);
-    }
-    let mut count = 0;
-    for (v, p) in positions.iter_mut().enumerate() {
-        if let Some(by) = shift[rep(v)] {
-            *p += by;
-            count += 1;
-        }
-    }
-    count
+        .collect()
 }
 
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at
@@ -162,7 +146,7 @@ fn depths(
 
 /// Vertex `v`'s matched skin's normal, turned to the side the vertex lies on at rest; `None`
 /// for a vertex not matched to the body.
-fn outward(p: Vec3, weights: &garment::GarmentWeights, body: &BodySurface<'_>, v: usize) -> Option<Vec3> {
+pub fn outward(p: Vec3, weights: &garment::GarmentWeights, body: &BodySurface<'_>, v: usize) -> Option<Vec3> {
     let c = weights.closest[v].filter(|_| weights.matched[v])?;
     let [a, b, d] = body.triangles[c.triangle as usize].map(|k| body.positions[k as usize]);
     let n = (b - a).cross(d - a).normalize_or_zero();
@@ -204,11 +188,9 @@ mod tests {
         let pose =
             vec![Mat4::IDENTITY, Mat4::from_translation(-0.03 * Vec3::Z), Mat4::from_translation(-0.6 * Vec3::Z)];
         let proxy = Proxy::new(&body, std::slice::from_ref(&pose));
-        let rest = garment.clone();
         // Stature 10 m: lifts of up to 10 cm.
-        let moved = lift(
-            &mut garment,
-            &[0, 1],
+        let lifts = lift(
+            &garment,
             &[Vec::new(), Vec::new()],
             &weights,
             &body,
@@ -217,10 +199,12 @@ mod tests {
             &[(0, vec![true]), (1, vec![true])],
             10.0,
         );
-        assert_eq!(moved, 1);
-        assert!(garment[0].z > 1.03 && garment[0].z <= 1.11, "{}", garment[0]);
-        assert_eq!((garment[0].x, garment[0].y), (rest[0].x, rest[0].y));
-        assert_eq!(garment[1], rest[1]);
+        assert_eq!(lifts.len(), 1);
+        let (v, amount) = lifts[0];
+        assert_eq!(v, 0);
+        assert!(amount > 0.02 && amount <= 0.1, "{amount}");
+        assert_eq!(outward(garment[0], &weights, &body, 0), Some(Vec3::Z));
+        garment[0] += Vec3::Z * amount;
         let posed = weights.influences[0].skin_point(garment[0], &pose);
         assert!(!points_inside_by_parity(&positions, &triangles, &[posed])[0]);
     }

@@ -19,9 +19,11 @@ use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
 use crate::space::Frame;
 
+pub mod clusters;
 pub mod lift;
 pub mod proxy;
 
+use clusters::{Choice, Clusters};
 use proxy::Proxy;
 
 /// Base colours of untextured garments, in turn: denim, leather, charcoal, maroon (linear
@@ -126,10 +128,12 @@ pub fn dress(
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
         let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
-        let (reweighted, still_inside) =
-            keep_outside(&scene, &neighbours, &mut weights, body, &proxy, &own_skin, poses);
-        let lifted =
-            lift::lift(&mut scene, &weld, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
+        let clusters = Clusters::new(&scene, &g.mesh.triangles, &weld);
+        let (choices, still_inside) =
+            keep_outside(&scene, &neighbours, &weights, body, &proxy, &own_skin, poses, &clusters.reps);
+        let reweighted = clusters.follow_choices(&choices, &mut weights, body);
+        let lifts = lift::lift(&scene, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
+        let lifted = clusters.follow_lifts(&lifts, &mut scene, &weights, body);
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
@@ -167,36 +171,40 @@ fn few_matched(matched: usize, vertices: usize, stature_m: f32) -> Option<String
     })
 }
 
-/// Keeps a garment out of the body as far as its weights can. Every vertex outside the body at
-/// rest that one of `poses` (skinning matrices per joint) pushes inside, or that passes behind
-/// the skin it was matched to, tries the weights of the skin under it instead, in order of how
-/// far they move it from its own: halfway to the skin's weights at its matched point, those
-/// weights, halfway to each corner of the matched triangle, each corner. It keeps the first
-/// that, over the poses, leaves its skin at the fewest (`check::under`: inside the body where
-/// riding its skin would not be, which its weights decide), then passes behind its own skin
-/// at the fewest, then is inside at the fewest (where another part of the body has come over
-/// its skin, no weights that follow the skin keep it out, but some fare better than others).
-/// The gentler weights come first so that a vertex moves no further from its neighbours than
-/// it must: a change between neighbours stretches the edge between them. Inside is tested
-/// against `proxy` (the body, or a coarser one for a fine scan); the skin a vertex was
-/// matched to and the skin under it are the body's own. Returns how many vertices changed,
-/// and the vertices that are inside at some pose with the weights they keep, with whether
-/// they are at each pose.
+/// Keeps a garment out of the body as far as its weights can. Every vertex of `sample` (the
+/// clusters' representatives, ascending) outside the body at rest that one of `poses`
+/// (skinning matrices per joint) pushes inside, or that passes behind the skin it was matched
+/// to, tries the weights of the skin under it instead, in order of how far they move it from
+/// its own: halfway to the skin's weights at its matched point, those weights, halfway to
+/// each corner of the matched triangle, each corner. It keeps the first that, over the poses,
+/// leaves its skin at the fewest (`check::under`: inside the body where riding its skin would
+/// not be, which its weights decide), then passes behind its own skin at the fewest, then is
+/// inside at the fewest (where another part of the body has come over its skin, no weights
+/// that follow the skin keep it out, but some fare better than others). The gentler weights
+/// come first so that a vertex moves no further from its neighbours than it must: a change
+/// between neighbours stretches the edge between them. Inside is tested against `proxy` (the
+/// body, or a coarser one for a fine scan); the skin a vertex was matched to and the skin
+/// under it are the body's own. Returns the vertices whose weights changed, with the choice
+/// each made, and the vertices that are inside at some pose with the weights they keep,
+/// with whether they are at each pose.
+#[allow(clippy::too_many_arguments)]
 fn keep_outside(
     positions: &[Vec3],
     neighbours: &[Vec<u32>],
-    weights: &mut garment::GarmentWeights,
+    weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
-) -> (usize, Vec<(usize, Vec<bool>)>) {
+    sample: &[usize],
+) -> (Vec<(usize, Choice)>, StillInside) {
     let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
-    let outside_at_rest: Vec<bool> =
-        points_inside_by_parity(&proxy.positions, &proxy.triangles, positions).iter().map(|inside| !inside).collect();
+    let at_rest: Vec<Vec3> = sample.iter().map(|&v| positions[v]).collect();
+    let inside_at_rest = points_inside_by_parity(&proxy.positions, &proxy.triangles, &at_rest);
     // First the vertices some pose pushes inside, or behind their skin, with their own weights.
-    let watched: Vec<usize> = (0..positions.len()).filter(|&v| outside_at_rest[v]).collect();
-    let mut pushed = vec![false; positions.len()];
+    let watched: Vec<usize> =
+        sample.iter().zip(inside_at_rest).filter(|(_, inside)| !inside).map(|(v, _)| *v).collect();
+    let mut pushed = vec![false; watched.len()];
     for (skinning, surface) in poses.iter().zip(&proxy.posed) {
         let corner = posed_corner(body, skinning);
         let moved: Vec<(Vec3, bool)> = watched
@@ -208,29 +216,19 @@ fn keep_outside(
             .collect();
         let points: Vec<Vec3> = moved.iter().map(|m| m.0).collect();
         let inside = points_inside_by_parity(surface, &proxy.triangles, &points);
-        for ((&v, inside), (_, behind)) in watched.iter().zip(inside).zip(&moved) {
-            pushed[v] |= inside || *behind;
+        for ((pushed, inside), (_, behind)) in pushed.iter_mut().zip(inside).zip(&moved) {
+            *pushed |= inside || *behind;
         }
     }
-    // Then, for those only, the weights they may take instead, at every pose.
-    let options: Vec<(usize, Vec<Influences>)> = (0..positions.len())
-        .filter(|&v| pushed[v])
-        .map(|v| {
-            let own = weights.influences[v];
-            let mut c = vec![own];
-            if let Some(closest) = weights.closest[v] {
-                let halfway = |other: Influences| garment::blend([(own, 0.5), (other, 0.5)]);
-                let skin = garment::influences_at(body, &closest);
-                let corners = body.triangles[closest.triangle as usize].map(|k| body.influences[k as usize]);
-                c.extend([halfway(skin), skin]);
-                c.extend(corners.map(halfway));
-                c.extend(corners);
-            }
-            (v, c)
-        })
+    // Then, for those only, the weights they may take instead (each once), at every pose.
+    let options: Vec<(usize, Vec<(Choice, Influences)>)> = watched
+        .iter()
+        .zip(&pushed)
+        .filter(|(_, pushed)| **pushed)
+        .map(|(&v, _)| (v, options_of(v, weights, body)))
         .collect();
     if options.is_empty() {
-        return (0, Vec::new());
+        return (Vec::new(), Vec::new());
     }
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     // And per pose, whether each option (in order) is inside.
@@ -255,16 +253,15 @@ fn keep_outside(
             order.sort_by_key(|&k| (count[k], k));
             let mut own = None;
             let mut tears = |k: usize| {
-                stretch(*v, opts[k]) > f32::max(*own.get_or_insert_with(|| stretch(*v, opts[0])), TEAR_STRAIN)
+                stretch(*v, opts[k].1) > f32::max(*own.get_or_insert_with(|| stretch(*v, opts[0].1)), TEAR_STRAIN)
             };
             order.into_iter().find(|&k| k == 0 || !tears(k)).unwrap_or(0)
         })
         .collect();
-    let (mut changed, mut still_inside, mut at) = (0, Vec::new(), 0);
+    let (mut changed, mut still_inside, mut at) = (Vec::new(), Vec::new(), 0);
     for (((v, opts), count), &best) in options.iter().zip(&counts).zip(&chosen) {
         if best != 0 {
-            weights.influences[*v] = opts[best];
-            changed += 1;
+            changed.push((*v, opts[best].0));
         }
         if count[best][2] > 0 {
             still_inside.push((*v, inside.iter().map(|flags| flags[at + best]).collect()));
@@ -273,6 +270,33 @@ fn keep_outside(
     }
     (changed, still_inside)
 }
+
+/// The weights vertex `v` may take, its own first, each once: halfway to the skin's weights
+/// at its matched point, those weights, halfway to each corner of the matched triangle, each
+/// corner.
+fn options_of(v: usize, weights: &garment::GarmentWeights, body: &BodySurface<'_>) -> Vec<(Choice, Influences)> {
+    let own = weights.influences[v];
+    let mut choices = vec![Choice::Own];
+    if let Some(closest) = weights.closest[v] {
+        let corners = body.triangles[closest.triangle as usize];
+        choices.extend([Choice::Skin(0.5), Choice::Skin(1.0)]);
+        choices.extend(corners.map(|k| Choice::Vertex(k, 0.5)));
+        choices.extend(corners.map(|k| Choice::Vertex(k, 1.0)));
+    }
+    let mut options: Vec<(Choice, Influences)> = Vec::with_capacity(choices.len());
+    for choice in choices {
+        let inf = choice.apply(own, weights.closest[v].as_ref(), body);
+        // Alike weights fare alike: the first of them stands for them all.
+        if !options.iter().any(|(_, o)| *o == inf) {
+            options.push((choice, inf));
+        }
+    }
+    options
+}
+
+/// The vertices that stay inside the body at some dressing pose, with whether they are at
+/// each.
+type StillInside = Vec<(usize, Vec<bool>)>;
 
 /// The strain an option may stretch a vertex's edges to (`|ln(l / l0)|`, a factor of 4.5),
 /// unless the weights as transferred stretch them further.
@@ -375,7 +399,7 @@ fn count_fates(
     under: &SkinUnder,
     own_skin: &OwnSkin<'_>,
     skinning: &[Mat4],
-    options: &[(usize, Vec<Influences>)],
+    options: &[(usize, Vec<(Choice, Influences)>)],
     counts: &mut [Vec<[usize; 3]>],
 ) -> Vec<bool> {
     let corner = posed_corner(body, skinning);
@@ -384,7 +408,7 @@ fn count_fates(
         .par_iter()
         .flat_map_iter(|(v, opts)| {
             let skin = own_skin.posed(*v, &corner);
-            opts.iter().map(move |inf| {
+            opts.iter().map(move |(_, inf)| {
                 let p = inf.skin_point(positions[*v], skinning);
                 (p, skin.as_ref().is_some_and(|s| s.behind(p)))
             })

@@ -1,0 +1,259 @@
+//! The vertices a garment is kept out of the body by. Keeping out tries several weights for
+//! each vertex at every dressing pose, and lifting several lifts; on a fine garment (a
+//! scanned or simulated one of a hundred thousand vertices) that would cost more than the
+//! rest of the conversion, while what it decides changes only over centimetres: where one
+//! part of the body comes over another, or a fold closes. So a garment of more than
+//! [`SAMPLES`] distinct positions is clustered by cells of a grid over its rest positions
+//! (vertex clustering, as the merged body of `dress::proxy`), each cell's vertex nearest the
+//! cell's mean stands for the cell, and every vertex of the cell follows what is decided for
+//! it (`Choice`, and the lift). A coarser garment is kept out vertex by vertex: each cluster
+//! is a position and the copies of it.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::lift;
+use crate::bins::Bins;
+use crate::skin::garment::{self, BodySurface};
+use crate::skin::Influences;
+
+/// Garments with more distinct positions than this are clustered, by cells of an edge
+/// chosen so that the garment's surface covers about this many of them.
+pub const SAMPLES: usize = 8192;
+
+/// A garment's vertices in clusters.
+#[derive(Debug, Clone)]
+pub struct Clusters {
+    /// Per cluster, the vertex that stands for it; ascending.
+    pub reps: Vec<usize>,
+    /// The members of each cluster (`reps`' order), the representative among them.
+    pub members: Bins,
+}
+
+impl Clusters {
+    /// The clusters of a garment at `positions` (rest) with `triangles`, whose copies of a
+    /// position are `weld` (each vertex's lowest numbered copy).
+    pub fn new(positions: &[Vec3], triangles: &[[u32; 3]], weld: &[u32]) -> Clusters {
+        let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
+        let distinct = (0..positions.len()).filter(|&v| rep(v) == v).count();
+        if distinct <= SAMPLES {
+            // Every copy with its lowest numbered one.
+            let reps: Vec<usize> = (0..positions.len()).filter(|&v| rep(v) == v).collect();
+            let mut cluster_of = vec![0usize; positions.len()];
+            for (c, &r) in reps.iter().enumerate() {
+                cluster_of[r] = c;
+            }
+            let members = Bins::new(reps.len(), |f| (0..positions.len()).for_each(|v| f(v as u32, cluster_of[rep(v)])));
+            return Clusters { reps, members };
+        }
+        let area: f32 = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
+        by_cells(positions, (area / SAMPLES as f32).sqrt().max(f32::MIN_POSITIVE))
+    }
+
+    /// The cluster count.
+    pub fn len(&self) -> usize {
+        self.reps.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.reps.is_empty()
+    }
+
+    /// Every vertex of the clusters of `choices` (representatives, ascending, and what each
+    /// chose) takes the like of its representative's choice: the same share of the body's
+    /// weights at its own matched point, or of the same body vertex's. Returns how many
+    /// vertices' weights changed.
+    pub fn follow_choices(
+        &self,
+        choices: &[(usize, Choice)],
+        weights: &mut garment::GarmentWeights,
+        body: &BodySurface<'_>,
+    ) -> usize {
+        let mut changed = 0;
+        for &(rep, choice) in choices {
+            let Ok(c) = self.reps.binary_search(&rep) else { continue };
+            for &m in self.members.cell(c) {
+                let m = m as usize;
+                let inf = choice.apply(weights.influences[m], weights.closest[m].as_ref(), body);
+                if inf != weights.influences[m] {
+                    weights.influences[m] = inf;
+                    changed += 1;
+                }
+            }
+        }
+        changed
+    }
+
+    /// Every vertex of the clusters of `lifts` (representatives and how far they are lifted)
+    /// is lifted as far, along the normal of its own matched skin ([`lift::outward`]).
+    /// Returns how many vertices moved.
+    pub fn follow_lifts(
+        &self,
+        lifts: &[(usize, f32)],
+        positions: &mut [Vec3],
+        weights: &garment::GarmentWeights,
+        body: &BodySurface<'_>,
+    ) -> usize {
+        let mut moved = 0;
+        for &(rep, amount) in lifts {
+            let Ok(c) = self.reps.binary_search(&rep) else { continue };
+            for &m in self.members.cell(c) {
+                let m = m as usize;
+                if let Some(n) = lift::outward(positions[m], weights, body, m) {
+                    positions[m] += n * amount;
+                    moved += 1;
+                }
+            }
+        }
+        moved
+    }
+}
+
+/// The clusters of the cubes of edge `cell`, each stood for by its member nearest the
+/// members' mean (the lowest numbered of equally near ones).
+fn by_cells(positions: &[Vec3], cell: f32) -> Clusters {
+    let lo = positions.iter().fold(Vec3::INFINITY, |lo, p| lo.min(*p));
+    // 21 bits a coordinate, as the merged body's.
+    let key = |p: Vec3| {
+        let c = ((p - lo) / cell).as_uvec3().min(glam::UVec3::splat((1 << 21) - 1));
+        (u64::from(c.z) << 42) | (u64::from(c.y) << 21) | u64::from(c.x)
+    };
+    let mut keyed: Vec<(u64, u32)> = positions.par_iter().enumerate().map(|(v, p)| (key(*p), v as u32)).collect();
+    keyed.par_sort_unstable();
+    let mut reps: Vec<(usize, usize)> = keyed
+        .chunk_by(|a, b| a.0 == b.0)
+        .enumerate()
+        .map(|(c, run)| {
+            let mean = run.iter().fold(Vec3::ZERO, |s, (_, v)| s + positions[*v as usize]) / run.len() as f32;
+            let nearest = run
+                .iter()
+                .map(|(_, v)| *v as usize)
+                .min_by(|a, b| positions[*a].distance_squared(mean).total_cmp(&positions[*b].distance_squared(mean)))
+                .unwrap_or(run[0].1 as usize);
+            (nearest, c)
+        })
+        .collect();
+    // Clusters in the order of their representatives.
+    reps.sort_unstable();
+    let mut place = vec![0usize; reps.len()];
+    for (k, (_, c)) in reps.iter().enumerate() {
+        place[*c] = k;
+    }
+    let runs: Vec<&[(u64, u32)]> = keyed.chunk_by(|a, b| a.0 == b.0).collect();
+    let members = Bins::new(reps.len(), |f| {
+        for (c, run) in runs.iter().enumerate() {
+            run.iter().for_each(|(_, v)| f(*v, place[c]));
+        }
+    });
+    Clusters { reps: reps.into_iter().map(|(r, _)| r).collect(), members }
+}
+
+/// Weights a vertex may take instead of its own to stay out of the body, described so that
+/// the other vertices of its cluster can take the like of their own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Choice {
+    /// Its own weights.
+    Own,
+    /// Its own blended with (this much of) the body's at its matched point.
+    Skin(f32),
+    /// Its own blended with (this much of) one body vertex's.
+    Vertex(u32, f32),
+}
+
+impl Choice {
+    /// The weights `own` of a vertex matched to `closest` take by this choice.
+    pub fn apply(self, own: Influences, closest: Option<&garment::Closest>, body: &BodySurface<'_>) -> Influences {
+        let towards = |other: Influences, share: f32| {
+            if share >= 1.0 {
+                other
+            } else {
+                garment::blend([(own, 1.0 - share), (other, share)])
+            }
+        };
+        match self {
+            Choice::Own => own,
+            Choice::Skin(share) => closest.map_or(own, |c| towards(garment::influences_at(body, c), share)),
+            Choice::Vertex(k, share) => towards(body.influences[k as usize], share),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skin::garment::Closest;
+
+    #[test]
+    fn a_coarse_garment_is_its_own_clusters_and_a_fine_one_is_clustered_by_cells() {
+        // A strip of 3 x 2 positions, the last a copy of the first.
+        let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::ONE, Vec3::ZERO];
+        let clusters = Clusters::new(&positions, &[[0, 1, 2]], &[0, 1, 2, 3, 0]);
+        assert_eq!(clusters.reps, vec![0, 1, 2, 3]);
+        assert_eq!(clusters.members.cell(0), &[0, 4]);
+        assert_eq!(clusters.members.cell(3), &[3]);
+        // A grid of 200 x 200 points 1 mm apart, 0.04 m^2: cells of about 2.2 mm.
+        let fine: Vec<Vec3> = (0..40_000).map(|i| Vec3::new((i % 200) as f32, (i / 200) as f32, 0.0) * 1e-3).collect();
+        let triangles: Vec<[u32; 3]> = (0..199u32)
+            .flat_map(|y| {
+                (0..199u32).flat_map(move |x| {
+                    let v = y * 200 + x;
+                    [[v, v + 1, v + 201], [v, v + 201, v + 200]]
+                })
+            })
+            .collect();
+        let weld: Vec<u32> = (0..40_000).collect();
+        let clusters = Clusters::new(&fine, &triangles, &weld);
+        assert!(clusters.len() > SAMPLES / 2 && clusters.len() < 2 * SAMPLES, "{}", clusters.len());
+        assert!(clusters.reps.windows(2).all(|w| w[0] < w[1]));
+        // Every vertex in one cluster, near its representative.
+        let mut seen = vec![0; fine.len()];
+        for (c, &r) in clusters.reps.iter().enumerate() {
+            assert!(clusters.members.cell(c).contains(&(r as u32)));
+            for &m in clusters.members.cell(c) {
+                seen[m as usize] += 1;
+                assert!(fine[m as usize].distance(fine[r]) < 5e-3);
+            }
+        }
+        assert!(seen.iter().all(|s| *s == 1));
+    }
+
+    #[test]
+    fn members_follow_their_representatives_choice_with_their_own_skin() {
+        // A body triangle in the plane z = 0 with a joint a corner; two garment vertices over
+        // it, 1 cm up, in one cluster, on joint 3.
+        let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let influences = vec![Influences::single(0), Influences::single(1), Influences::single(2)];
+        let body = BodySurface { positions: &positions, triangles: &[[0, 1, 2]], influences: &influences };
+        let over = |x: f32, y: f32| Closest {
+            triangle: 0,
+            bary: Vec3::new(1.0 - x - y, x, y),
+            point: Vec3::new(x, y, 0.0),
+            distance: 0.01,
+        };
+        let mut weights = garment::GarmentWeights {
+            influences: vec![Influences::single(3); 2],
+            matched: vec![true, true],
+            closest: vec![Some(over(0.0, 0.0)), Some(over(1.0, 0.0))],
+        };
+        let clusters = Clusters { reps: vec![0], members: Bins::new(1, |f| (0..2).for_each(|v| f(v, 0))) };
+        // Each takes the skin at its own matched point: corner 0's joint and corner 1's.
+        assert_eq!(clusters.follow_choices(&[(0, Choice::Skin(1.0))], &mut weights, &body), 2);
+        assert_eq!(weights.influences, [Influences::single(0), Influences::single(1)]);
+        // Both take body vertex 2's, halfway.
+        assert_eq!(clusters.follow_choices(&[(0, Choice::Vertex(2, 0.5))], &mut weights, &body), 2);
+        assert_eq!(weights.influences[0], garment::blend([(Influences::single(0), 0.5), (Influences::single(2), 0.5)]));
+        // A representative with no choice changes nothing.
+        assert_eq!(clusters.follow_choices(&[(1, Choice::Skin(1.0))], &mut weights, &body), 0);
+        // Both lifted 2 cm along the normal of their skin, to the side they lie on.
+        let mut garment = vec![Vec3::new(0.0, 0.0, 0.01), Vec3::new(1.0, 0.0, 0.01)];
+        assert_eq!(clusters.follow_lifts(&[(0, 0.02)], &mut garment, &weights, &body), 2);
+        assert!(garment.iter().all(|p| (p.z - 0.03).abs() < 1e-6), "{garment:?}");
+    }
+}
