@@ -44,6 +44,8 @@ pub struct TriangleTree<'a> {
     nodes: Vec<Node>,
     /// The triangles, leaf after leaf.
     order: Vec<u32>,
+    /// Their corners, in the same order: a search reads them side by side.
+    corners: Vec<[Vec3; 3]>,
 }
 
 impl<'a> TriangleTree<'a> {
@@ -68,22 +70,19 @@ impl<'a> TriangleTree<'a> {
             .collect();
         let mut nodes = if items.is_empty() { Vec::new() } else { build(&mut items, 0) };
         let order: Vec<u32> = items.into_iter().map(|(_, t)| t).collect();
+        let leaf_corners: Vec<[Vec3; 3]> = order.par_iter().map(|&t| corners(&triangles[t as usize])).collect();
         // Boxes from the leaves up: every child comes after its parent.
         for i in (0..nodes.len()).rev() {
             let n = nodes[i];
             let (lo, hi) = if n.count > 0 {
-                bounds(
-                    order[n.first as usize..(n.first + n.count) as usize]
-                        .iter()
-                        .flat_map(|&t| corners(&triangles[t as usize])),
-                )
+                bounds(leaf_corners[n.first as usize..(n.first + n.count) as usize].iter().flatten().copied())
             } else {
                 let (a, b) = (nodes[i + 1], nodes[i + n.first as usize]);
                 (a.lo.min(b.lo), a.hi.max(b.hi))
             };
             (nodes[i].lo, nodes[i].hi) = (lo, hi);
         }
-        TriangleTree { positions, triangles, nodes, order }
+        TriangleTree { positions, triangles, nodes, order, corners: leaf_corners }
     }
 
     /// The mesh's vertices.
@@ -114,8 +113,13 @@ impl<'a> TriangleTree<'a> {
                 continue;
             }
             if n.count > 0 {
-                for &t in &self.order[n.first as usize..(n.first + n.count) as usize] {
-                    let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+                let leaf = n.first as usize..(n.first + n.count) as usize;
+                for (&t, &[a, b, c]) in self.order[leaf.clone()].iter().zip(&self.corners[leaf]) {
+                    // A triangle whose box lies beyond the best so far cannot be nearer.
+                    let gap = (a.min(b).min(c) - p).max(p - a.max(b).max(c)).max(Vec3::ZERO).length_squared();
+                    if gap > reach {
+                        continue;
+                    }
                     let (point, bary) = closest_on_triangle(p, a, b, c);
                     let d = point.distance_squared(p);
                     // Of equally close triangles the lowest numbered, whatever the tree's shape.
