@@ -9,8 +9,9 @@
 //! maps a closed surface onto a closed one: each edge of the merged surface is met by an
 //! even number of its triangles (a triangle whose corners merge drops out, and so do the
 //! edges it shared), so the parity of a ray's crossings still tells inside from outside, now
-//! of a surface that lies within a fraction of a cell of the body's. A cell (about 4 mm on a
-//! body scanned to a million vertices) is small beside a garment's distance from the skin.
+//! of a surface that lies within a fraction of a cell of the body's. A cell (about 8 mm on a
+//! body scanned to a million vertices) is small beside a garment's distance from the skin
+//! (1.4 cm at the median on the bench's trousers).
 //! Bodies of up to [`FINE_ABOVE`] triangles are tested as they are. The check always tests
 //! the body itself.
 
@@ -24,7 +25,7 @@ use crate::skin::Influences;
 pub const FINE_ABOVE: usize = 1 << 18;
 
 /// About how many cells of the body's surface the merged body keeps.
-pub const CELLS: f32 = 131_072.0;
+pub const CELLS: f32 = 32_768.0;
 
 /// The surface the garments are kept out of: the body's, or a merged one, at rest and at
 /// each dressing pose.
