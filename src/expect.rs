@@ -256,21 +256,14 @@ impl OutsideReport {
     }
 }
 
-/// The names of the joints of skin 0 at `time` outside the body `body` posed there
-/// (`surface` its closed surface).
-fn joints_outside(model: &check::Model, body: &[Vec3], surface: &[[u32; 3]], time: Option<f32>) -> Vec<String> {
-    let joints = model.joint_positions(0, time);
-    check::points_inside(body, surface, &joints)
-        .iter()
-        .enumerate()
-        .filter(|(_, inside)| !**inside)
-        .filter_map(|(j, _)| model.joint_name(0, j))
-        .collect()
+/// The names of the joints not `inside`.
+fn outside_names(model: &check::Model, inside: &[bool]) -> Vec<String> {
+    inside.iter().enumerate().filter(|(_, inside)| !**inside).filter_map(|(j, _)| model.joint_name(0, j)).collect()
 }
 
 /// The garments' vertices inside the body (`check::under`): for each garment the skin under
 /// its vertices (looked for only under those found inside), and how much lies inside at rest
-/// and at worst.
+/// and at worst. The skeleton's joints are tested in the same pass over the body.
 struct GarmentsInside<'a> {
     /// The body as stored, then the garments.
     stored: &'a [&'a [Vec3]],
@@ -281,26 +274,34 @@ struct GarmentsInside<'a> {
 }
 
 impl<'a> GarmentsInside<'a> {
-    fn new(stored: &'a [&'a [Vec3]], surface: &'a [[u32; 3]]) -> GarmentsInside<'a> {
+    /// The garments at rest, and whether each of `joints` (at rest) is inside the body.
+    fn new(stored: &'a [&'a [Vec3]], surface: &'a [[u32; 3]], joints: &[Vec3]) -> (GarmentsInside<'a>, Vec<bool>) {
         let under = stored[1..].iter().map(|g| check::under::SkinUnder::unknown(stored[0], surface, g.len())).collect();
         let trees = stored[1..].iter().map(|_| None).collect();
         let mut inside = GarmentsInside { stored, under, trees, reports: Vec::new() };
-        inside.reports = inside
-            .shares(stored, surface)
-            .into_iter()
-            .map(|(all, beyond)| InsideReport::at_rest(all, beyond))
-            .collect();
-        inside
+        let (shares, joints_inside) = inside.shares(stored, surface, joints);
+        inside.reports = shares.into_iter().map(|(all, beyond)| InsideReport::at_rest(all, beyond)).collect();
+        (inside, joints_inside)
     }
 
     /// Each garment's share inside the body posed as `posed` (the body first), all of it and
-    /// beyond the skin under it: every garment's vertices in one inside test, then the
-    /// markers of those inside in another.
-    fn shares<V: AsRef<[Vec3]>>(&mut self, posed: &[V], surface: &'a [[u32; 3]]) -> Vec<(f32, f32)> {
+    /// beyond the skin under it, and whether each of `also` (the joints) is inside
+    /// ([`check::inside::Crossings::inside`]): every garment's vertices and `also` in one
+    /// inside test, then the markers of those inside in another.
+    fn shares<V: AsRef<[Vec3]>>(
+        &mut self,
+        posed: &[V],
+        surface: &'a [[u32; 3]],
+        also: &[Vec3],
+    ) -> (Vec<(f32, f32)>, Vec<bool>) {
         let body = posed[0].as_ref();
         let garments: Vec<&[Vec3]> = posed[1..].iter().map(AsRef::as_ref).collect();
-        let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).collect();
-        let inside = check::points_inside_by_parity(body, surface, &points);
+        let points: Vec<Vec3> = garments.iter().flat_map(|g| g.iter().copied()).chain(also.iter().copied()).collect();
+        let crossings = check::inside::crossings(body, surface, &points);
+        let (inside, also_inside): (Vec<bool>, Vec<bool>) = (
+            crossings[..points.len() - also.len()].iter().map(check::inside::Crossings::inside_by_parity).collect(),
+            crossings[points.len() - also.len()..].iter().map(check::inside::Crossings::inside).collect(),
+        );
         // The garment of each vertex inside whose skin has a marker, and the marker.
         let (mut which, mut markers) = (Vec::new(), Vec::new());
         let mut all = vec![0usize; garments.len()];
@@ -330,21 +331,25 @@ impl<'a> GarmentsInside<'a> {
         for (&k, &c) in which.iter().zip(&covered) {
             beyond[k] -= usize::from(c);
         }
-        garments
+        let shares = garments
             .iter()
             .enumerate()
             .map(|(k, g)| {
                 let share = |n: usize| n as f32 / g.len().max(1) as f32;
                 (share(all[k]), share(beyond[k]))
             })
-            .collect()
+            .collect();
+        (shares, also_inside)
     }
 
-    fn add(&mut self, posed: &[Vec<Vec3>], surface: &'a [[u32; 3]], time: f32) {
-        let shares = self.shares(posed, surface);
+    /// Adds the garments posed as `posed` (the body first) at `time`; returns whether each of
+    /// `joints` (as posed) is inside the body.
+    fn add(&mut self, posed: &[Vec<Vec3>], surface: &'a [[u32; 3]], time: f32, joints: &[Vec3]) -> Vec<bool> {
+        let (shares, joints_inside) = self.shares(posed, surface, joints);
         for (report, (all, beyond)) in self.reports.iter_mut().zip(shares) {
             report.add(all, beyond, time);
         }
+        joints_inside
     }
 }
 
@@ -370,10 +375,9 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
     let body_surface = body_surface.unwrap_or(&model.primitives[0].triangles);
     let mut worst = vec![0.0f32; meshes.len()];
     let stored: Vec<&[Vec3]> = model.primitives.iter().map(|p| p.positions.as_slice()).collect();
-    let mut outside =
-        OutsideReport { at_rest: joints_outside(&model, stored[0], body_surface, None), frames: Vec::new() };
-    let dressed = stored.len() > 1;
-    let mut inside = GarmentsInside::new(&stored, body_surface);
+    // The garments and the joints against the body in one inside test a frame.
+    let (mut inside, joints_inside) = GarmentsInside::new(&stored, body_surface, &model.joint_positions(0, None));
+    let mut outside = OutsideReport { at_rest: outside_names(&model, &joints_inside), frames: Vec::new() };
     let mut frames: Vec<usize> = plan.compared.iter().chain(&plan.measured).copied().collect();
     frames.sort_unstable();
     frames.dedup();
@@ -384,13 +388,9 @@ pub fn compare(path: &Path, expected: &Expected<'_>, written: Written<'_>, plan:
             for (meter, got) in meters.iter_mut().zip(&theirs) {
                 meter.add(got, time);
             }
-            if dressed {
-                inside.add(&theirs, body_surface, time);
-            }
-            let joints: Vec<String> = joints_outside(&model, &theirs[0], body_surface, Some(time))
-                .into_iter()
-                .filter(|j| !outside.at_rest.contains(j))
-                .collect();
+            let joints_inside = inside.add(&theirs, body_surface, time, &model.joint_positions(0, Some(time)));
+            let joints: Vec<String> =
+                outside_names(&model, &joints_inside).into_iter().filter(|j| !outside.at_rest.contains(j)).collect();
             if !joints.is_empty() {
                 outside.frames.push(OutsideFrame { frame: f, time_secs: time, joints });
             }
