@@ -1,9 +1,10 @@
 //! The closest point of a triangle mesh to a query point: a bounding volume hierarchy over
 //! the triangles (each node's box holds its triangles; split at the median of their
 //! centres along the longest side), searched nearest box first and pruned by the best
-//! distance so far. A garment vertex 1.5 cm off a million-triangle body then meets a few
-//! dozen boxes and a handful of triangles. A leaf: it uses nothing of the crate, so both the
-//! garment transfer and the check use it.
+//! distance so far, and each triangle's own box is tested before the triangle. A garment
+//! vertex 1.4 cm off a million-triangle body (the median on the bench's trousers) meets about
+//! two hundred boxes and a hundred triangles: every box within its distance of the skin. A
+//! leaf: it uses nothing of the crate, so both the garment transfer and the check use it.
 
 use glam::Vec3;
 use rayon::prelude::*;
