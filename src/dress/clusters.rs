@@ -12,7 +12,6 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::lift;
 use crate::bins::Bins;
 use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
@@ -91,28 +90,18 @@ impl Clusters {
         changed
     }
 
-    /// Every vertex of the clusters of `lifts` (representatives and how far they are lifted)
-    /// is lifted as far, along the normal of its own matched skin ([`lift::outward`]).
-    /// Returns how many vertices moved.
-    pub fn follow_lifts(
-        &self,
-        lifts: &[(usize, f32)],
-        positions: &mut [Vec3],
-        weights: &garment::GarmentWeights,
-        body: &BodySurface<'_>,
-    ) -> usize {
-        let mut moved = 0;
+    /// How far each of `count` vertices is lifted when every vertex of the clusters of
+    /// `lifts` (representatives and how far they are lifted) is lifted as far as its
+    /// representative.
+    pub fn spread(&self, lifts: &[(usize, f32)], count: usize) -> Vec<f32> {
+        let mut amounts = vec![0.0; count];
         for &(rep, amount) in lifts {
             let Ok(c) = self.reps.binary_search(&rep) else { continue };
             for &m in self.members.cell(c) {
-                let m = m as usize;
-                if let Some(n) = lift::outward(positions[m], weights, body, m) {
-                    positions[m] += n * amount;
-                    moved += 1;
-                }
+                amounts[m as usize] = amount;
             }
         }
-        moved
+        amounts
     }
 }
 
@@ -251,9 +240,7 @@ mod tests {
         assert_eq!(weights.influences[0], garment::blend([(Influences::single(0), 0.5), (Influences::single(2), 0.5)]));
         // A representative with no choice changes nothing.
         assert_eq!(clusters.follow_choices(&[(1, Choice::Skin(1.0))], &mut weights, &body), 0);
-        // Both lifted 2 cm along the normal of their skin, to the side they lie on.
-        let mut garment = vec![Vec3::new(0.0, 0.0, 0.01), Vec3::new(1.0, 0.0, 0.01)];
-        assert_eq!(clusters.follow_lifts(&[(0, 0.02)], &mut garment, &weights, &body), 2);
-        assert!(garment.iter().all(|p| (p.z - 0.03).abs() < 1e-6), "{garment:?}");
+        // Both lifted as far as their representative, the others not at all.
+        assert_eq!(clusters.spread(&[(0, 0.02)], 3), [0.02, 0.02, 0.0]);
     }
 }

@@ -1,12 +1,15 @@
 //! Lifting off the skin the garment vertices that no weights keep out of the body: where the
 //! body folds over its own skin in a pose (hm08's feet in the corpus's T-pose motion, each
 //! coming over its own skin), a vertex that rides its skin is carried into the fold. Moved out at
-//! rest along the normal of the skin it was matched to, by as far as the fold reaches, it
-//! rides its skin that much further out and clears it. The move is kept only where it takes
+//! rest away from the skin it was matched to ([`outward`]), by as far as the fold reaches, it
+//! rides its skin that much further out and clears it; the cloth around it rises with it
+//! ([`apply`]). The move is kept only where it takes
 //! the vertex out of the body at more of the dressing poses than before and at none fewer,
 //! and stretches its edges no further in motion (a lifted vertex lies further from the
 //! joints it bends about); where another part of the body comes over the skin (one thigh
 //! into the other) lifting does not clear it, and the garment is left as it was fitted.
+
+use std::collections::BinaryHeap;
 
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
@@ -30,15 +33,25 @@ const LIFTS: usize = 3;
 /// A lift may stretch a vertex's edges up to this strain, or as far as they stretch unlifted.
 const STRETCH_FLOOR: f32 = 0.25;
 
+/// The garment's normal is lifted along where it is within 60 degrees of its skin's.
+const ALONG_COS: f32 = 0.5;
+
+/// The slope a lift is eased into its surroundings by (`apply`): about 27 degrees.
+const EASE: f32 = 0.5;
+
+/// The least eased lift made, metres: the foot of the swell.
+const LEAST_EASED_M: f32 = 1e-4;
+
 /// How far to lift those of `still_inside` (garment vertices outside the body at rest that
 /// their weights leave inside it at some of `poses`, with whether they are at each) that
 /// lifting takes out at more poses, keeps out at every pose it was out at, and stretches no
 /// further along the garment's edges (`neighbours`): the vertices, ascending, with how far
-/// each is to be moved along the normal of its matched skin ([`outward`]) from `positions`
+/// each is to be moved along [`outward`] (its garment normal `normals`) from `positions`
 /// (scene space, rest).
 #[allow(clippy::too_many_arguments)]
 pub fn lift(
     positions: &[Vec3],
+    normals: &[Vec3],
     neighbours: &[Vec<u32>],
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
@@ -50,7 +63,7 @@ pub fn lift(
     // Those with the outward normal of their matched skin.
     let candidates: Vec<(usize, Vec3, &[bool])> = still_inside
         .iter()
-        .filter_map(|(v, flags)| Some((*v, outward(positions[*v], weights, body, *v)?, flags.as_slice())))
+        .filter_map(|(v, flags)| Some((*v, outward(positions[*v], normals[*v], weights, body, *v)?, flags.as_slice())))
         .collect();
     let lifted: Vec<usize> = candidates.iter().map(|c| c.0).collect();
     let normals: Vec<Vec3> = candidates.iter().map(|c| c.1).collect();
@@ -112,6 +125,87 @@ pub fn lift(
         .collect()
 }
 
+/// Lifts `positions` (scene space, rest) by `chosen` (per vertex, metres; every copy of a
+/// position, `weld`, alike) along the normal of each vertex's matched skin ([`outward`]),
+/// each lift eased into its surroundings: a vertex a distance `d` along the garment's edges
+/// (`neighbours` of each representative) from one lifted by `h` is lifted by at least
+/// `h - EASE * d`, so that a lifted patch is a swell of the cloth rather than a step (on a
+/// garment finer than the lift is high, a step is a lump). A vertex eased but not chosen is
+/// left where it is if the easing puts it inside the body (`proxy`) at rest or at one of
+/// `poses`. Returns how many positions moved.
+#[allow(clippy::too_many_arguments)]
+pub fn apply(
+    chosen: &[f32],
+    positions: &mut [Vec3],
+    normals: &[Vec3],
+    weld: &[u32],
+    neighbours: &[Vec<u32>],
+    weights: &garment::GarmentWeights,
+    body: &BodySurface<'_>,
+    proxy: &Proxy,
+    poses: &[Vec<Mat4>],
+) -> usize {
+    let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
+    let normals: Vec<Option<Vec3>> =
+        (0..positions.len()).map(|v| outward(positions[v], normals[rep(v)], weights, body, rep(v))).collect();
+    // The swell: the largest lift less the slope's fall, nearest first (a max-plus Dijkstra).
+    let mut amounts: Vec<f32> = chosen.to_vec();
+    let mut heap: BinaryHeap<(u32, u32)> = (0..positions.len())
+        .filter(|&v| rep(v) == v && amounts[v] > 0.0 && normals[v].is_some())
+        .map(|v| (amounts[v].to_bits(), v as u32))
+        .collect();
+    while let Some((bits, v)) = heap.pop() {
+        let (h, v) = (f32::from_bits(bits), v as usize);
+        if h < amounts[v] {
+            continue;
+        }
+        for &n in &neighbours[v] {
+            let n = n as usize;
+            let eased = h - EASE * positions[v].distance(positions[n]);
+            if eased > amounts[n].max(LEAST_EASED_M) && normals[n].is_some() {
+                amounts[n] = eased;
+                heap.push((eased.to_bits(), n as u32));
+            }
+        }
+    }
+    for v in 0..positions.len() {
+        amounts[v] = amounts[rep(v)];
+    }
+    // The eased that the easing puts inside, at rest or at a pose, stay as fitted.
+    let lifted_to = |v: usize, amounts: &[f32]| positions[v] + normals[v].unwrap_or(Vec3::ZERO) * amounts[v];
+    let eased: Vec<usize> = (0..positions.len()).filter(|&v| amounts[v] > chosen[v]).collect();
+    let mut inside = vec![false; eased.len()];
+    let at: Vec<Vec3> = eased.iter().map(|&v| lifted_to(v, &amounts)).collect();
+    let tests = std::iter::once((None, proxy.positions.as_slice()))
+        .chain(poses.iter().map(Some).zip(proxy.posed.iter().map(Vec::as_slice)));
+    for (skinning, surface) in tests {
+        let points: Vec<Vec3> = match skinning {
+            None => at.clone(),
+            Some(skinning) => {
+                eased.iter().zip(&at).map(|(&v, p)| weights.influences[v].skin_point(*p, skinning)).collect()
+            }
+        };
+        for (inside, now) in inside.iter_mut().zip(points_inside_by_parity(surface, &proxy.triangles, &points)) {
+            *inside |= now;
+        }
+    }
+    for (&v, inside) in eased.iter().zip(inside) {
+        if inside {
+            amounts[v] = chosen[v];
+        }
+    }
+    let mut moved = 0;
+    for v in 0..positions.len() {
+        if amounts[v] > 0.0 {
+            if let Some(n) = normals[v] {
+                positions[v] += n * amounts[v];
+                moved += 1;
+            }
+        }
+    }
+    moved
+}
+
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at
 /// (`inside`) less than `most` deep: its distance to the posed surface; `None` for one that
 /// lies deeper at every such pose, which no lift of at most `most` takes out.
@@ -144,13 +238,26 @@ fn depths(
     depth
 }
 
-/// Vertex `v`'s matched skin's normal, turned to the side the vertex lies on at rest; `None`
-/// for a vertex not matched to the body.
-pub fn outward(p: Vec3, weights: &garment::GarmentWeights, body: &BodySurface<'_>, v: usize) -> Option<Vec3> {
+/// The way vertex `v` (at `p`, with the garment's own normal there `along`) is lifted: the
+/// garment's normal, turned to the side of its matched skin the vertex lies on at rest, or
+/// the skin's normal where the garment's is none or runs along the skin. The garment's
+/// normal turns smoothly from vertex to vertex, where the skin's turns at each body
+/// triangle's edge: lifted along the skin's, neighbours over two triangles would part.
+/// `None` for a vertex not matched to the body.
+pub fn outward(
+    p: Vec3,
+    along: Vec3,
+    weights: &garment::GarmentWeights,
+    body: &BodySurface<'_>,
+    v: usize,
+) -> Option<Vec3> {
     let c = weights.closest[v].filter(|_| weights.matched[v])?;
     let [a, b, d] = body.triangles[c.triangle as usize].map(|k| body.positions[k as usize]);
     let n = (b - a).cross(d - a).normalize_or_zero();
     let n = if (p - c.point).dot(n) < 0.0 { -n } else { n };
+    let along = along.normalize_or_zero();
+    let cos = along.dot(n);
+    let n = if cos.abs() >= ALONG_COS { along * cos.signum() } else { n };
     (n != Vec3::ZERO).then_some(n)
 }
 
@@ -160,15 +267,67 @@ mod tests {
     use crate::closest::Closest;
     use crate::skin::Influences;
 
-    #[test]
-    fn a_vertex_a_pose_carries_into_the_body_is_lifted_out_and_one_too_deep_is_not() {
-        // A closed cube, 0 to 1 on each axis, on joint 0; its faces counter-clockwise seen
-        // from outside.
+    /// A closed cube, 0 to 1 on each axis, on joint 0; its faces counter-clockwise seen from
+    /// outside, triangle 2 on the top face (z = 1).
+    fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<Influences>) {
         let positions: Vec<Vec3> =
             (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32)).collect();
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
         let triangles: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-        let influences = vec![Influences::single(0); 8];
+        (positions, triangles, vec![Influences::single(0); 8])
+    }
+
+    /// Garment vertices at `garment` matched over the cube's top face, vertex `v` on joint
+    /// `v + 1`.
+    fn over_the_top(garment: &[Vec3]) -> garment::GarmentWeights {
+        let closest = garment
+            .iter()
+            .map(|p| {
+                let point = Vec3::new(p.x, p.y, 1.0);
+                Some(Closest { triangle: 2, bary: Vec3::splat(1.0 / 3.0), point, distance: p.z - 1.0 })
+            })
+            .collect();
+        garment::GarmentWeights {
+            influences: (0..garment.len()).map(|v| Influences::single(v as u16 + 1)).collect(),
+            matched: vec![true; garment.len()],
+            closest,
+        }
+    }
+
+    #[test]
+    fn a_lift_is_eased_into_the_cloth_around_it_where_that_stays_out_of_the_body() {
+        let (positions, triangles, influences) = cube();
+        let body = BodySurface { positions: &positions, triangles: &triangles, influences: &influences };
+        // A row of five vertices 1 cm apart, 1 cm over the top face; the first lifted 2 cm.
+        let mut garment: Vec<Vec3> = (0..5).map(|i| Vec3::new(0.3 + 0.01 * i as f32, 0.5, 1.01)).collect();
+        let weights = over_the_top(&garment);
+        let neighbours: Vec<Vec<u32>> =
+            (0..5u32).map(|v| [v.checked_sub(1), (v < 4).then_some(v + 1)].into_iter().flatten().collect()).collect();
+        // The pose moves the fourth vertex's joint 1.75 cm down: eased, it would be inside.
+        let mut pose = vec![Mat4::IDENTITY; 6];
+        pose[4] = Mat4::from_translation(-0.0175 * Vec3::Z);
+        let proxy = Proxy::new(&body, std::slice::from_ref(&pose));
+        let moved = apply(
+            &[0.02, 0.0, 0.0, 0.0, 0.0],
+            &mut garment,
+            &[Vec3::Z; 5],
+            &[0, 1, 2, 3, 4],
+            &neighbours,
+            &weights,
+            &body,
+            &proxy,
+            std::slice::from_ref(&pose),
+        );
+        // Half a centimetre less a centimetre away; the fourth left where it was; the fifth
+        // beyond the swell.
+        let heights: Vec<f32> = garment.iter().map(|p| ((p.z - 1.01) * 1e4).round() / 1e4).collect();
+        assert_eq!(heights, [0.02, 0.015, 0.01, 0.0, 0.0]);
+        assert_eq!(moved, 3);
+    }
+
+    #[test]
+    fn a_vertex_a_pose_carries_into_the_body_is_lifted_out_and_one_too_deep_is_not() {
+        let (positions, triangles, influences) = cube();
         let body = BodySurface { positions: &positions, triangles: &triangles, influences: &influences };
         // Two garment vertices 1 cm over the top face (z = 1, triangle 2), on joints 1 and 2,
         // which the pose moves 3 cm and 60 cm down: 2 cm and 59 cm into the cube.
@@ -191,6 +350,7 @@ mod tests {
         // Stature 10 m: lifts of up to 10 cm.
         let lifts = lift(
             &garment,
+            &[Vec3::ZERO; 2],
             &[Vec::new(), Vec::new()],
             &weights,
             &body,
@@ -203,7 +363,7 @@ mod tests {
         let (v, amount) = lifts[0];
         assert_eq!(v, 0);
         assert!(amount > 0.02 && amount <= 0.1, "{amount}");
-        assert_eq!(outward(garment[0], &weights, &body, 0), Some(Vec3::Z));
+        assert_eq!(outward(garment[0], Vec3::ZERO, &weights, &body, 0), Some(Vec3::Z));
         garment[0] += Vec3::Z * amount;
         let posed = weights.influences[0].skin_point(garment[0], &pose);
         assert!(!points_inside_by_parity(&positions, &triangles, &[posed])[0]);

@@ -132,8 +132,22 @@ pub fn dress(
         let (choices, still_inside) =
             keep_outside(&scene, &neighbours, &weights, body, &proxy, &own_skin, poses, &clusters.reps);
         let reweighted = clusters.follow_choices(&choices, &mut weights, body);
-        let lifts = lift::lift(&scene, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
-        let lifted = clusters.follow_lifts(&lifts, &mut scene, &weights, body);
+        // The garment's own normals, every copy of a position counted as one.
+        let welded: Vec<[u32; 3]> =
+            g.mesh.triangles.iter().map(|t| t.map(|v| weld.get(v as usize).copied().unwrap_or(v))).collect();
+        let normals = garment::vertex_normals(&scene, &welded);
+        let lifts = lift::lift(&scene, &normals, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
+        let lifted = lift::apply(
+            &clusters.spread(&lifts, scene.len()),
+            &mut scene,
+            &normals,
+            &weld,
+            &neighbours,
+            &weights,
+            body,
+            &proxy,
+            poses,
+        );
         let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
