@@ -491,8 +491,8 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
 #[test]
 fn a_fine_garment_is_kept_out_as_well_as_a_coarse_one() {
     // The sample trousers (8,059 vertices, kept out vertex by vertex) and the same trousers
-    // at 40,000 vertices (kept out by clusters of about five), on the mannequin dancing: the
-    // fine ones go no further into the body, nor under their own skin.
+    // at 40,000 vertices (kept out and smoothed by clusters of about five), on the mannequin
+    // dancing: the fine ones go no further into the body, nor under their own skin.
     use bvh2gltf::synth::body::{sample_params, to_obj_named, trousers};
     let dir = temp_dir("fine-garment");
     let fine = dir.join("fine.obj");
@@ -532,9 +532,10 @@ fn a_fine_garment_is_kept_out_as_well_as_a_coarse_one() {
     assert!(fine_inside.increase_points() <= f32::max(1.0, coarse.increase_points() + 0.5), "{fine_inside:?}");
     assert!(fine_inside.beyond_skin_increase_points() <= coarse.beyond_skin_increase_points() + 0.5, "{fine_inside:?}");
     assert!(fine_under <= coarse_under + 0.005, "under its own skin: {fine_under} against {coarse_under}");
-    // The finer garment's strain is not the clusters' doing: it resolves folds the coarse one
-    // spans, and it is printed for the record.
+    // Smoothed at the clusters' scale, the fine one stretches at most 1.2 times as much as the
+    // body, as a coarse one must (unsmoothed it stretched 1.23 times as much).
     println!("strain p99.9 over the body's: {fine_ratio:.2} fine, {coarse_ratio:.2} coarse");
+    assert!(fine_ratio <= 1.2, "the fine trousers stretch {fine_ratio:.2} times as much as the body");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -13,6 +13,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::bins::Bins;
+use crate::skin::edges::{self, Reach};
 use crate::skin::garment::{self, BodySurface};
 use crate::skin::Influences;
 
@@ -27,6 +28,9 @@ pub struct Clusters {
     pub reps: Vec<usize>,
     /// The members of each cluster (`reps`' order), the representative among them.
     pub members: Bins,
+    /// The edge of the grid's cells, for a garment clustered by cells; `None` for one whose
+    /// clusters are its positions.
+    pub cell: Option<f32>,
 }
 
 impl Clusters {
@@ -43,7 +47,7 @@ impl Clusters {
                 cluster_of[r] = c;
             }
             let members = Bins::new(reps.len(), |f| (0..positions.len()).for_each(|v| f(v as u32, cluster_of[rep(v)])));
-            return Clusters { reps, members };
+            return Clusters { reps, members, cell: None };
         }
         let area: f32 = triangles
             .iter()
@@ -88,6 +92,59 @@ impl Clusters {
             }
         }
         changed
+    }
+
+    /// Averages a clustered garment's weights along it, as `skin::edges` does a coarse
+    /// garment's: the representatives' weights over the clusters' own mesh (the garment's
+    /// triangles between three clusters), then each vertex's from its cluster's and the
+    /// neighbouring clusters', by nearness to their representatives (falling to nothing at
+    /// two cells). A garment finer than the body's voxels keeps the transfer as matched,
+    /// which jumps where the closest point of the body jumps (at the groin, across a fold):
+    /// smoothed at the scale of the clusters, it bends like the skin under it. A garment kept
+    /// out vertex by vertex is left as it is.
+    pub fn smooth(&self, influences: &mut [Influences], positions: &[Vec3], triangles: &[[u32; 3]], reach: Reach) {
+        let Some(cell) = self.cell else { return };
+        let mut cluster_of = vec![0u32; influences.len()];
+        for c in 0..self.len() {
+            for &m in self.members.cell(c) {
+                cluster_of[m as usize] = c as u32;
+            }
+        }
+        let mut coarse: Vec<[u32; 3]> = triangles
+            .iter()
+            .map(|t| t.map(|v| cluster_of[v as usize]))
+            .filter(|[a, b, c]| a != b && b != c && c != a)
+            .map(|mut t| {
+                t.sort_unstable();
+                t
+            })
+            .collect();
+        coarse.sort_unstable();
+        coarse.dedup();
+        let at: Vec<Vec3> = self.reps.iter().map(|&r| positions[r]).collect();
+        let mut smoothed: Vec<Influences> = self.reps.iter().map(|&r| influences[r]).collect();
+        let own: Vec<u32> = (0..self.len() as u32).collect();
+        // Every cluster takes part: their edges are all about a cell long.
+        edges::smooth(&mut smoothed, &at, &own, &coarse, Reach { voxel: 0.0, ..reach });
+        let around = Bins::new(self.len(), |f| {
+            for &[a, b, c] in &coarse {
+                for (p, q) in [(a, b), (b, c), (c, a)] {
+                    f(q, p as usize);
+                    f(p, q as usize);
+                }
+            }
+        });
+        influences.par_iter_mut().enumerate().for_each(|(v, inf)| {
+            let c = cluster_of[v];
+            let mut near: Vec<u32> = std::iter::once(c).chain(around.cell(c as usize).iter().copied()).collect();
+            near.sort_unstable();
+            near.dedup();
+            let share = |k: u32| (1.0 - positions[v].distance(at[k as usize]) / (2.0 * cell)).max(0.0).powi(2);
+            let total: f32 = near.iter().map(|&k| share(k)).sum();
+            if total > 0.0 {
+                *inf = garment::blend(near.iter().map(|&k| (smoothed[k as usize], share(k) / total)));
+            }
+        });
     }
 
     /// How far each of `count` vertices is lifted when every vertex of the clusters of
@@ -141,7 +198,7 @@ fn by_cells(positions: &[Vec3], cell: f32) -> Clusters {
             run.iter().for_each(|(_, v)| f(*v, place[c]));
         }
     });
-    Clusters { reps: reps.into_iter().map(|(r, _)| r).collect(), members }
+    Clusters { reps: reps.into_iter().map(|(r, _)| r).collect(), members, cell: Some(cell) }
 }
 
 /// Weights a vertex may take instead of its own to stay out of the body, described so that
@@ -231,7 +288,7 @@ mod tests {
             matched: vec![true, true],
             closest: vec![Some(over(0.0, 0.0)), Some(over(1.0, 0.0))],
         };
-        let clusters = Clusters { reps: vec![0], members: Bins::new(1, |f| (0..2).for_each(|v| f(v, 0))) };
+        let clusters = Clusters { reps: vec![0], members: Bins::new(1, |f| (0..2).for_each(|v| f(v, 0))), cell: None };
         // Each takes the skin at its own matched point: corner 0's joint and corner 1's.
         assert_eq!(clusters.follow_choices(&[(0, Choice::Skin(1.0))], &mut weights, &body), 2);
         assert_eq!(weights.influences, [Influences::single(0), Influences::single(1)]);
@@ -242,5 +299,44 @@ mod tests {
         assert_eq!(clusters.follow_choices(&[(1, Choice::Skin(1.0))], &mut weights, &body), 0);
         // Both lifted as far as their representative, the others not at all.
         assert_eq!(clusters.spread(&[(0, 0.02)], 3), [0.02, 0.02, 0.0]);
+    }
+
+    #[test]
+    fn a_fine_garment_is_smoothed_across_a_step_in_its_weights_and_a_coarse_one_is_not() {
+        // The 200 x 200 grid of 1 mm, on joint 1 left of x = 0.1 and joint 2 right of it.
+        let fine: Vec<Vec3> = (0..40_000).map(|i| Vec3::new((i % 200) as f32, (i / 200) as f32, 0.0) * 1e-3).collect();
+        let triangles: Vec<[u32; 3]> = (0..199u32)
+            .flat_map(|y| {
+                (0..199u32).flat_map(move |x| {
+                    let v = y * 200 + x;
+                    [[v, v + 1, v + 201], [v, v + 201, v + 200]]
+                })
+            })
+            .collect();
+        let step: Vec<Influences> = fine.iter().map(|p| Influences::single(if p.x < 0.1 { 1 } else { 2 })).collect();
+        let share_of_1 = |inf: &Influences| {
+            inf.joints().iter().zip(inf.weights()).filter(|(j, _)| **j == 1).map(|(_, w)| w).sum::<f32>()
+        };
+        let largest_jump = |influences: &[Influences]| {
+            (0..40_000usize)
+                .filter(|v| v % 200 < 199)
+                .map(|v| (share_of_1(&influences[v]) - share_of_1(&influences[v + 1])).abs())
+                .fold(0.0f32, f32::max)
+        };
+        let weld: Vec<u32> = (0..40_000).collect();
+        let clusters = Clusters::new(&fine, &triangles, &weld);
+        let mut smoothed = step.clone();
+        clusters.smooth(&mut smoothed, &fine, &triangles, Reach::for_stature(1.75));
+        assert_eq!(largest_jump(&step), 1.0);
+        assert!(largest_jump(&smoothed) < 0.2, "{}", largest_jump(&smoothed));
+        // Far from the step, as it was; at it, shared.
+        assert_eq!(smoothed[100 * 200], step[100 * 200]);
+        let at_step = share_of_1(&smoothed[100 * 200 + 100]);
+        assert!(at_step > 0.2 && at_step < 0.8, "{at_step}");
+        // Kept out vertex by vertex, a garment keeps its weights.
+        let coarse = Clusters::new(&fine[..400], &triangles[..0], &weld[..400]);
+        let mut kept = step[..400].to_vec();
+        coarse.smooth(&mut kept, &fine[..400], &[], Reach::for_stature(1.75));
+        assert_eq!(kept, step[..400]);
     }
 }

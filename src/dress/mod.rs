@@ -125,10 +125,12 @@ pub fn dress(
         // A coarse garment samples the body's blend at few points, as a coarse body does.
         let weld = g.mesh.welded();
         edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
+        // A fine one, at the scale it is kept out at.
+        let clusters = Clusters::new(&scene, &g.mesh.triangles, &weld);
+        clusters.smooth(&mut weights.influences, &scene, &g.mesh.triangles, Reach::for_stature(stature_m));
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
         let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
-        let clusters = Clusters::new(&scene, &g.mesh.triangles, &weld);
         let (choices, still_inside) =
             keep_outside(&scene, &neighbours, &weights, body, &proxy, &own_skin, poses, &clusters.reps);
         let reweighted = clusters.follow_choices(&choices, &mut weights, body);
