@@ -96,14 +96,15 @@ impl Clusters {
         changed
     }
 
-    /// Averages a clustered garment's weights along it, as `skin::edges` does a coarse
-    /// garment's: the representatives' weights over the clusters' own mesh (the garment's
-    /// triangles between three clusters), then each vertex's from its cluster's and the
-    /// neighbouring clusters', by nearness to their representatives (falling to nothing at
-    /// two cells). A garment finer than the body's voxels keeps the transfer as matched,
-    /// which jumps where the closest point of the body jumps (at the groin, across a fold):
-    /// smoothed at the scale of the clusters, it bends like the skin under it. A garment kept
-    /// out vertex by vertex is left as it is.
+    /// Averages a clustered garment's weights along it, as `skin::edges` does a coarser
+    /// garment's along its edges: the representatives' weights over the clusters' own mesh
+    /// (the garment's triangles between three clusters), then each vertex's from its
+    /// cluster's and the neighbouring clusters', by nearness to their representatives
+    /// (falling to nothing at two cells). The transfer jumps where the closest point of the
+    /// body jumps (at the groin, across a fold); smoothed at the scale of the clusters, a
+    /// fine garment bends like the skin under it, for a few rounds over some thousands of
+    /// clusters rather than over every vertex. A garment kept out vertex by vertex is left
+    /// as it is.
     pub fn smooth(&self, influences: &mut [Influences], positions: &[Vec3], triangles: &[[u32; 3]], reach: Reach) {
         let Some(cell) = self.cell else { return };
         let mut cluster_of = vec![0u32; influences.len()];
@@ -126,8 +127,8 @@ impl Clusters {
         let at: Vec<Vec3> = self.reps.iter().map(|&r| positions[r]).collect();
         let mut smoothed: Vec<Influences> = self.reps.iter().map(|&r| influences[r]).collect();
         let own: Vec<u32> = (0..self.len() as u32).collect();
-        // Every cluster takes part: their edges are all about a cell long.
-        edges::smooth(&mut smoothed, &at, &own, &coarse, Reach { voxel: 0.0, ..reach });
+        // Every cluster takes part (any edge over a micrometre): their edges are about a cell long.
+        edges::smooth(&mut smoothed, &at, &own, &coarse, Reach { voxel: 1e-6, ..reach });
         let around = Bins::new(self.len(), |f| {
             for &[a, b, c] in &coarse {
                 for (p, q) in [(a, b), (b, c), (c, a)] {

@@ -122,12 +122,18 @@ pub fn dress(
         if let Some(w) = few_matched(weights.matched_count(), scene.len(), stature_m) {
             warnings.push(format!("{}: {w}", g.path.display()));
         }
-        // A coarse garment samples the body's blend at few points, as a coarse body does.
+        // Smoothed along the garment: unlike the body's voxel field, the transfer jumps where
+        // the closest point of the body does (the groin, across a fold), on a fine garment as
+        // on a coarse one. A fine one at the scale it is kept out at.
         let weld = g.mesh.welded();
-        edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach::for_stature(stature_m));
-        // A fine one, at the scale it is kept out at.
         let clusters = Clusters::new(&scene, &g.mesh.triangles, &weld);
-        clusters.smooth(&mut weights.influences, &scene, &g.mesh.triangles, Reach::for_stature(stature_m));
+        let reach = Reach::for_stature(stature_m);
+        if clusters.cell.is_some() {
+            clusters.smooth(&mut weights.influences, &scene, &g.mesh.triangles, reach);
+        } else {
+            // Every vertex takes part, whatever its edges' length (any edge over a micrometre).
+            edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach { voxel: 1e-6, ..reach });
+        }
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
         let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
