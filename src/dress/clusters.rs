@@ -239,6 +239,20 @@ mod tests {
     use super::*;
     use crate::skin::garment::Closest;
 
+    /// A grid of 200 x 200 points 1 mm apart in the plane z = 0, in triangles.
+    fn grid() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let points = (0..40_000).map(|i| Vec3::new((i % 200) as f32, (i / 200) as f32, 0.0) * 1e-3).collect();
+        let triangles = (0..199u32)
+            .flat_map(|y| {
+                (0..199u32).flat_map(move |x| {
+                    let v = y * 200 + x;
+                    [[v, v + 1, v + 201], [v, v + 201, v + 200]]
+                })
+            })
+            .collect();
+        (points, triangles)
+    }
+
     #[test]
     fn a_coarse_garment_is_its_own_clusters_and_a_fine_one_is_clustered_by_cells() {
         // A strip of 3 x 2 positions, the last a copy of the first.
@@ -248,15 +262,7 @@ mod tests {
         assert_eq!(clusters.members.cell(0), &[0, 4]);
         assert_eq!(clusters.members.cell(3), &[3]);
         // A grid of 200 x 200 points 1 mm apart, 0.04 m^2: cells of about 2.2 mm.
-        let fine: Vec<Vec3> = (0..40_000).map(|i| Vec3::new((i % 200) as f32, (i / 200) as f32, 0.0) * 1e-3).collect();
-        let triangles: Vec<[u32; 3]> = (0..199u32)
-            .flat_map(|y| {
-                (0..199u32).flat_map(move |x| {
-                    let v = y * 200 + x;
-                    [[v, v + 1, v + 201], [v, v + 201, v + 200]]
-                })
-            })
-            .collect();
+        let (fine, triangles) = grid();
         let weld: Vec<u32> = (0..40_000).collect();
         let clusters = Clusters::new(&fine, &triangles, &weld);
         assert!(clusters.len() > SAMPLES / 2 && clusters.len() < 2 * SAMPLES, "{}", clusters.len());
@@ -307,15 +313,7 @@ mod tests {
     #[test]
     fn a_fine_garment_is_smoothed_across_a_step_in_its_weights_and_a_coarse_one_is_not() {
         // The 200 x 200 grid of 1 mm, on joint 1 left of x = 0.1 and joint 2 right of it.
-        let fine: Vec<Vec3> = (0..40_000).map(|i| Vec3::new((i % 200) as f32, (i / 200) as f32, 0.0) * 1e-3).collect();
-        let triangles: Vec<[u32; 3]> = (0..199u32)
-            .flat_map(|y| {
-                (0..199u32).flat_map(move |x| {
-                    let v = y * 200 + x;
-                    [[v, v + 1, v + 201], [v, v + 201, v + 200]]
-                })
-            })
-            .collect();
+        let (fine, triangles) = grid();
         let step: Vec<Influences> = fine.iter().map(|p| Influences::single(if p.x < 0.1 { 1 } else { 2 })).collect();
         let share_of_1 = |inf: &Influences| {
             inf.joints().iter().zip(inf.weights()).filter(|(j, _)| **j == 1).map(|(_, w)| w).sum::<f32>()
