@@ -126,7 +126,8 @@ pub fn lift(
 }
 
 /// Lifts `positions` (scene space, rest) by `chosen` (per vertex, metres; every copy of a
-/// position, `weld`, alike) along the normal of each vertex's matched skin ([`outward`]),
+/// position, `weld`, alike) along [`outward`] (the garment's own `normals`, turned away from
+/// the skin),
 /// each lift eased into its surroundings: a vertex a distance `d` along the garment's edges
 /// (`neighbours` of each representative) from one lifted by `h` is lifted by at least
 /// `h - EASE * d`, so that a lifted patch is a swell of the cloth rather than a step (on a
