@@ -60,13 +60,13 @@ pub fn lift(
     still_inside: &[(usize, Vec<bool>)],
     stature_m: f32,
 ) -> Vec<(usize, f32)> {
-    // Those with the outward normal of their matched skin.
+    // Those with a way out, each with it.
     let candidates: Vec<(usize, Vec3, &[bool])> = still_inside
         .iter()
         .filter_map(|(v, flags)| Some((*v, outward(positions[*v], normals[*v], weights, body, *v)?, flags.as_slice())))
         .collect();
     let lifted: Vec<usize> = candidates.iter().map(|c| c.0).collect();
-    let normals: Vec<Vec3> = candidates.iter().map(|c| c.1).collect();
+    let directions: Vec<Vec3> = candidates.iter().map(|c| c.1).collect();
     let before: Vec<&[bool]> = candidates.iter().map(|c| c.2).collect();
     if lifted.is_empty() {
         return Vec::new();
@@ -82,7 +82,7 @@ pub fn lift(
         })
         .collect();
     let at_rest: &[Vec3] = positions;
-    let lifted_to = |i: usize, amount: f32| at_rest[lifted[i]] + normals[i] * amount;
+    let lifted_to = |i: usize, amount: f32| at_rest[lifted[i]] + directions[i] * amount;
     let after: Vec<Vec<bool>> = poses
         .iter()
         .zip(&proxy.posed)
@@ -127,8 +127,7 @@ pub fn lift(
 
 /// Lifts `positions` (scene space, rest) by `chosen` (per vertex, metres; every copy of a
 /// position, `weld`, alike) along [`outward`] (the garment's own `normals`, turned away from
-/// the skin),
-/// each lift eased into its surroundings: a vertex a distance `d` along the garment's edges
+/// the skin), each lift eased into its surroundings: a vertex a distance `d` along the garment's edges
 /// (`neighbours` of each representative) from one lifted by `h` is lifted by at least
 /// `h - EASE * d`, so that a lifted patch is a swell of the cloth rather than a step (on a
 /// garment finer than the lift is high, a step is a lump). A vertex eased but not chosen is
@@ -147,12 +146,12 @@ pub fn apply(
     poses: &[Vec<Mat4>],
 ) -> usize {
     let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
-    let normals: Vec<Option<Vec3>> =
+    let directions: Vec<Option<Vec3>> =
         (0..positions.len()).map(|v| outward(positions[v], normals[rep(v)], weights, body, rep(v))).collect();
     // The swell: the largest lift less the slope's fall, nearest first (a max-plus Dijkstra).
     let mut amounts: Vec<f32> = chosen.to_vec();
     let mut heap: BinaryHeap<(u32, u32)> = (0..positions.len())
-        .filter(|&v| rep(v) == v && amounts[v] > 0.0 && normals[v].is_some())
+        .filter(|&v| rep(v) == v && amounts[v] > 0.0 && directions[v].is_some())
         .map(|v| (amounts[v].to_bits(), v as u32))
         .collect();
     while let Some((bits, v)) = heap.pop() {
@@ -163,7 +162,7 @@ pub fn apply(
         for &n in &neighbours[v] {
             let n = n as usize;
             let eased = h - EASE * positions[v].distance(positions[n]);
-            if eased > amounts[n].max(LEAST_EASED_M) && normals[n].is_some() {
+            if eased > amounts[n].max(LEAST_EASED_M) && directions[n].is_some() {
                 amounts[n] = eased;
                 heap.push((eased.to_bits(), n as u32));
             }
@@ -173,7 +172,7 @@ pub fn apply(
         amounts[v] = amounts[rep(v)];
     }
     // The eased that the easing puts inside, at rest or at a pose, stay as fitted.
-    let lifted_to = |v: usize, amounts: &[f32]| positions[v] + normals[v].unwrap_or(Vec3::ZERO) * amounts[v];
+    let lifted_to = |v: usize, amounts: &[f32]| positions[v] + directions[v].unwrap_or(Vec3::ZERO) * amounts[v];
     let eased: Vec<usize> = (0..positions.len()).filter(|&v| amounts[v] > chosen[v]).collect();
     let mut inside = vec![false; eased.len()];
     let at: Vec<Vec3> = eased.iter().map(|&v| lifted_to(v, &amounts)).collect();
@@ -198,7 +197,7 @@ pub fn apply(
     let mut moved = 0;
     for v in 0..positions.len() {
         if amounts[v] > 0.0 {
-            if let Some(n) = normals[v] {
+            if let Some(n) = directions[v] {
                 positions[v] += n * amounts[v];
                 moved += 1;
             }

@@ -136,13 +136,13 @@ pub fn dress(
         }
         // Keeping out does not change which skin each vertex was matched to.
         let own_skin = OwnSkin::new(&scene, &weights, body);
-        let neighbours = welded_neighbours(scene.len(), &g.mesh.triangles, &weld);
+        // Every copy of a position as one: its neighbours, and the garment's own normals.
+        let welded: Vec<[u32; 3]> =
+            g.mesh.triangles.iter().map(|t| t.map(|v| weld.get(v as usize).copied().unwrap_or(v))).collect();
+        let neighbours = welded_neighbours(scene.len(), &welded, &weld);
         let (choices, still_inside) =
             keep_outside(&scene, &neighbours, &weights, body, &proxy, &own_skin, poses, &clusters.reps);
         let reweighted = clusters.follow_choices(&choices, &mut weights, body);
-        // The garment's own normals, every copy of a position counted as one.
-        let welded: Vec<[u32; 3]> =
-            g.mesh.triangles.iter().map(|t| t.map(|v| weld.get(v as usize).copied().unwrap_or(v))).collect();
         let normals = garment::vertex_normals(&scene, &welded);
         let lifts = lift::lift(&scene, &normals, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
         let lifted = lift::apply(
@@ -349,13 +349,12 @@ fn edge_stretch(
     worst
 }
 
-/// Each vertex's neighbours along the edges of `triangles`, copies of a position (`weld`)
-/// taken as one: every copy has the same neighbours (their representatives), so that
-/// copies measure their edges alike.
-fn welded_neighbours(count: usize, triangles: &[[u32; 3]], weld: &[u32]) -> Vec<Vec<u32>> {
+/// Each vertex's neighbours along the edges of the `welded` triangles (whose corners are the
+/// representatives of `weld`), copies of a position taken as one: every copy has the same
+/// neighbours (their representatives), so that copies measure their edges alike.
+fn welded_neighbours(count: usize, welded: &[[u32; 3]], weld: &[u32]) -> Vec<Vec<u32>> {
     let rep = |v: usize| weld.get(v).map_or(v, |r| *r as usize);
-    let welded: Vec<[u32; 3]> = triangles.iter().map(|t| t.map(|v| rep(v as usize) as u32)).collect();
-    let mut neighbours = garment::neighbours(count, &welded);
+    let mut neighbours = garment::neighbours(count, welded);
     for v in 0..count {
         if rep(v) != v {
             neighbours[v] = neighbours[rep(v)].clone();
