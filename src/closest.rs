@@ -338,4 +338,29 @@ mod tests {
         assert_eq!(full.map(|c| c.triangle), near.closest(p, 0.1).map(|c| c.triangle));
         assert!(near.order.len() < triangles.len() / 2);
     }
+
+    #[test]
+    fn triangles_with_one_centre_make_a_balanced_tree_that_answers_with_the_lowest_numbered() {
+        // 100000 copies of one triangle (one Morton code: split in halves) and one apart.
+        let positions =
+            vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::splat(2.0), Vec3::new(3.0, 2.0, 2.0), Vec3::new(2.0, 3.0, 2.0)];
+        let triangles: Vec<[u32; 3]> = (0..100_000).map(|_| [0, 1, 2]).chain([[3, 4, 5]]).collect();
+        let tree = TriangleTree::new(&positions, &triangles);
+        let depth = |tree: &TriangleTree<'_>| {
+            fn at(nodes: &[Node], i: usize) -> usize {
+                let n = nodes[i];
+                if n.count > 0 {
+                    1
+                } else {
+                    1 + at(nodes, i + 1).max(at(nodes, i + n.first as usize))
+                }
+            }
+            at(&tree.nodes, 0)
+        };
+        assert!(depth(&tree) <= 20, "{}", depth(&tree));
+        let near = tree.closest(Vec3::new(0.2, 0.2, 0.5), f32::INFINITY);
+        assert_eq!(near.map(|c| c.triangle), Some(0));
+        let far = tree.closest(Vec3::new(2.2, 2.2, 2.5), f32::INFINITY);
+        assert_eq!(far.map(|c| c.triangle), Some(100_000));
+    }
 }
