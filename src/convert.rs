@@ -136,7 +136,7 @@ const DRESS_POSES: usize = 17;
 /// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
 /// feet and the key reduction run only when asked for).
 pub fn stage_count(options: &Options) -> u64 {
-    12 + u64::from(options.fps.is_some())
+    11 + u64::from(options.fps.is_some())
         + u64::from(options.max_error_mm.is_some())
         + u64::from(options.feet == Feet::Lock)
 }
@@ -186,9 +186,14 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
             problem: Mismatch::new("a motion of at least one frame", "no frames after MOTION"),
         });
     }
-    let mesh = stages.run("read scan", || crate::body::read::read(&options.scan))?;
     let body_name = options.scan.file_stem().map_or("body".into(), |s| s.to_string_lossy().into_owned());
-    let garments = stages.run("read garments", || dress::read(&options.garments, &[body_name.as_str()]))?;
+    // The garments are read beside the scan, whose reader leaves a thread idle part of the
+    // time; the scan's error comes first.
+    let read = if options.garments.is_empty() { "read scan" } else { "read scan and garments" };
+    let (mesh, garments) = stages.run(read, || {
+        rayon::join(|| crate::body::read::read(&options.scan), || dress::read(&options.garments, &[body_name.as_str()]))
+    });
+    let (mesh, garments) = (mesh?, garments?);
     refuse_overwriting_an_input(options)?;
     let (mut body, survey) = stages.run("measure", || survey_mesh(&mesh, &options.scan, options.given))?;
     let fit = stages.run("coincide", || coincide(options, &bvh, &body.skeleton))?;
