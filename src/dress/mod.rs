@@ -64,7 +64,9 @@ pub struct GarmentReport {
     pub lifted: usize,
     /// The largest share, over the dressing poses, of the matched vertices that pass behind
     /// the skin they were matched to (the tangent plane of that body triangle, posed): how
-    /// well the garment follows its own skin, whatever other parts of the body do.
+    /// well the garment follows its own skin, whatever other parts of the body do. For a
+    /// garment kept out by clusters (`dress::clusters`), over the clusters' representatives:
+    /// their members take their choices and lifts.
     pub under_own_skin_worst: f32,
     /// How much of it lies inside the body, at rest and at worst (filled in by the check).
     pub inside: Option<InsideReport>,
@@ -156,7 +158,8 @@ pub fn dress(
             &proxy,
             poses,
         );
-        let under_own_skin_worst = under_own_skin(&scene, &weights, &own_skin, poses);
+        let watched = if clusters.cell.is_some() { clusters.reps.clone() } else { (0..scene.len()).collect() };
+        let under_own_skin_worst = under_own_skin(&scene, &watched, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
         reports.push(GarmentReport {
@@ -465,15 +468,16 @@ fn side(p: Vec3, closest: &garment::Closest, corners: [Vec3; 3]) -> f32 {
     (p - on).dot((b - a).cross(c - a))
 }
 
-/// The largest share over `poses` of the matched vertices (outside their skin at rest) that
-/// pass behind it.
+/// The largest share over `poses` of those of `vertices` matched to a skin (and outside it
+/// at rest) that pass behind it.
 fn under_own_skin(
     positions: &[Vec3],
+    vertices: &[usize],
     weights: &garment::GarmentWeights,
     own_skin: &OwnSkin<'_>,
     poses: &[Vec<Mat4>],
 ) -> f32 {
-    let watched: Vec<usize> = (0..positions.len()).filter(|&v| own_skin.front_of[v].is_some()).collect();
+    let watched: Vec<usize> = vertices.iter().copied().filter(|&v| own_skin.front_of[v].is_some()).collect();
     let mut worst = 0.0f32;
     for skinning in poses {
         let corner = posed_corner(own_skin.body, skinning);
