@@ -489,6 +489,49 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
 }
 
 #[test]
+fn a_fine_garment_keeps_its_fitted_shape_where_a_coarse_one_is_lifted() {
+    // Boxing bends the mannequin's knees far enough that the sample trousers are lifted off
+    // the skin behind them; the same trousers at 40,000 vertices would show each lifted patch
+    // as a lump, and are left as fitted.
+    use bvh2gltf::synth::body::{sample_params, to_obj_named, trousers};
+    let Some(corpus) = corpus("a_fine_garment_keeps_its_fitted_shape_where_a_coarse_one_is_lifted") else { return };
+    let dir = temp_dir("fine-unlifted");
+    let fine = dir.join("fine.obj");
+    let fitted = trousers(&sample_params(), 40_000);
+    std::fs::write(&fine, to_obj_named(&fitted, &bvh2gltf::space::Frame::IDENTITY, "fine")).unwrap();
+    let dressed = |garment: PathBuf| {
+        let options = bvh2gltf::convert::Options {
+            scan: root().join("samples/mannequin.obj"),
+            bvh: corpus.join("motions/biovision_boxing_toes.bvh"),
+            out: dir.join("out.glb"),
+            garments: vec![garment],
+            ..Default::default()
+        };
+        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
+        assert!(report.check.passed);
+        let g = &report.garments[0];
+        println!(
+            "{} vertices: {} lifted, +{:.2} points inside at worst",
+            g.vertices,
+            g.lifted,
+            g.inside.unwrap().increase_points()
+        );
+        g.lifted
+    };
+    assert!(dressed(root().join("samples/trousers.obj")) > 0);
+    assert_eq!(dressed(fine), 0);
+    // As written: the fitted positions, in the file's own order.
+    let model = bvh2gltf::check::read(&dir.join("out.glb")).unwrap();
+    let written = &model.primitives[1].positions;
+    assert!(written.len() >= fitted.positions.len());
+    // The scan's frame may move the whole scene; the shape is the same.
+    let shift = written[0] - fitted.positions[0];
+    let moved = fitted.positions.iter().zip(written).map(|(a, b)| (*a + shift).distance(*b)).fold(0.0f32, f32::max);
+    assert!(moved < 1e-5, "a vertex moved {moved} m");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_fine_garment_is_kept_out_as_well_as_a_coarse_one() {
     // The sample trousers (8,059 vertices, kept out vertex by vertex) and the same trousers
     // at 40,000 vertices (kept out and smoothed by clusters of about five), on the mannequin

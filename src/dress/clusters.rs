@@ -6,10 +6,10 @@
 //! [`SAMPLES`] distinct positions is clustered by cells of a grid over its rest positions
 //! (vertex clustering, as the merged body of `dress::proxy`), each cell's vertex nearest the
 //! cell's mean stands for the cell, and every vertex of the cell follows what is decided for
-//! it (`Choice`, and the lift). A clustered garment's weights are also smoothed at the
-//! clusters' scale ([`Clusters::smooth`]), as a coarse garment's are along its edges. A
-//! coarser garment is kept out vertex by vertex: each cluster is a position and the copies
-//! of it.
+//! it (`Choice`); such a garment is not lifted (`dress::lift`). A clustered garment's weights
+//! are also smoothed at the clusters' scale ([`Clusters::smooth`]), as a coarse garment's are
+//! along its edges. A coarser garment is kept out and lifted vertex by vertex: each cluster is
+//! a position and the copies of it, which move with it.
 
 use glam::Vec3;
 use rayon::prelude::*;

@@ -7,7 +7,9 @@
 //! the vertex out of the body at more of the dressing poses than before and at none fewer,
 //! and stretches its edges no further in motion (a lifted vertex lies further from the
 //! joints it bends about); where another part of the body comes over the skin (one thigh
-//! into the other) lifting does not clear it, and the garment is left as it was fitted.
+//! into the other) lifting does not clear it, and the garment is left as it was fitted. A
+//! garment kept out by clusters (`dress::clusters`) is not lifted: finer than a lift is high,
+//! it shows each lifted patch as a lump once the joint under it bends.
 
 use std::collections::BinaryHeap;
 

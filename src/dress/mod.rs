@@ -145,19 +145,17 @@ pub fn dress(
         let (choices, still_inside) =
             keep_outside(&scene, &neighbours, &weights, body, &proxy, &own_skin, poses, &clusters.reps);
         let reweighted = clusters.follow_choices(&choices, &mut weights, body);
-        let normals = garment::vertex_normals(&scene, &welded);
-        let lifts = lift::lift(&scene, &normals, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
-        let lifted = lift::apply(
-            &clusters.spread(&lifts, scene.len()),
-            &mut scene,
-            &normals,
-            &weld,
-            &neighbours,
-            &weights,
-            body,
-            &proxy,
-            poses,
-        );
+        // A garment kept out by clusters is not lifted: finer than a lift is high, it shows
+        // each lifted patch as a lump at a bent joint (`dress::lift`).
+        let lifted = if clusters.cell.is_some() {
+            0
+        } else {
+            let normals = garment::vertex_normals(&scene, &welded);
+            let lifts =
+                lift::lift(&scene, &normals, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
+            let chosen = clusters.spread(&lifts, scene.len());
+            lift::apply(&chosen, &mut scene, &normals, &weld, &neighbours, &weights, body, &proxy, poses)
+        };
         let watched = if clusters.cell.is_some() { clusters.reps.clone() } else { (0..scene.len()).collect() };
         let under_own_skin_worst = under_own_skin(&scene, &watched, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
