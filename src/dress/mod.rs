@@ -66,7 +66,7 @@ pub struct GarmentReport {
     /// the skin they were matched to (the tangent plane of that body triangle, posed): how
     /// well the garment follows its own skin, whatever other parts of the body do. For a
     /// garment kept out by clusters (`dress::clusters`), over the clusters' representatives:
-    /// their members take their choices and lifts.
+    /// their members take their choices.
     pub under_own_skin_worst: f32,
     /// How much of it lies inside the body, at rest and at worst (filled in by the check).
     pub inside: Option<InsideReport>,
