@@ -488,6 +488,20 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The mannequin dressed in `garment`, moved by `bvh`, written to `out`; its check passes.
+fn dress_mannequin(bvh: PathBuf, garment: PathBuf, out: PathBuf) -> bvh2gltf::convert::Report {
+    let options = bvh2gltf::convert::Options {
+        scan: root().join("samples/mannequin.obj"),
+        bvh,
+        out,
+        garments: vec![garment],
+        ..Default::default()
+    };
+    let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
+    assert!(report.check.passed);
+    report
+}
+
 #[test]
 fn a_fine_garment_keeps_its_fitted_shape_where_a_coarse_one_is_lifted() {
     // Boxing bends the mannequin's knees far enough that the sample trousers are lifted off
@@ -500,15 +514,7 @@ fn a_fine_garment_keeps_its_fitted_shape_where_a_coarse_one_is_lifted() {
     let fitted = trousers(&sample_params(), 40_000);
     std::fs::write(&fine, to_obj_named(&fitted, &bvh2gltf::space::Frame::IDENTITY, "fine")).unwrap();
     let dressed = |garment: PathBuf| {
-        let options = bvh2gltf::convert::Options {
-            scan: root().join("samples/mannequin.obj"),
-            bvh: corpus.join("motions/biovision_boxing_toes.bvh"),
-            out: dir.join("out.glb"),
-            garments: vec![garment],
-            ..Default::default()
-        };
-        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
-        assert!(report.check.passed);
+        let report = dress_mannequin(corpus.join("motions/biovision_boxing_toes.bvh"), garment, dir.join("out.glb"));
         let g = &report.garments[0];
         println!(
             "{} vertices: {} lifted, +{:.2} points inside at worst",
@@ -542,15 +548,7 @@ fn a_fine_garment_is_kept_out_as_well_as_a_coarse_one() {
     std::fs::write(&fine, to_obj_named(&trousers(&sample_params(), 40_000), &bvh2gltf::space::Frame::IDENTITY, "fine"))
         .unwrap();
     let dressed = |garment: PathBuf| {
-        let options = bvh2gltf::convert::Options {
-            scan: root().join("samples/mannequin.obj"),
-            bvh: root().join("samples/dance.bvh"),
-            out: dir.join("out.glb"),
-            garments: vec![garment],
-            ..Default::default()
-        };
-        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
-        assert!(report.check.passed);
+        let report = dress_mannequin(root().join("samples/dance.bvh"), garment, dir.join("out.glb"));
         let g = &report.garments[0];
         let inside = g.inside.unwrap();
         let strain = |k: usize| report.check.strain[k].1.p999;
