@@ -36,8 +36,8 @@ struct Cli {
     /// How the skin is weighted: smooth (distances inside the body) or the paper's regions.
     #[arg(long, value_enum, default_value_t = WeightsArg::Smooth)]
     weights: WeightsArg,
-    /// A garment fitted to the scan, in the scan's coordinates and units (OBJ), written as a
-    /// mesh of its own on the same skin; repeat for several.
+    /// A garment fitted to the scan, in the scan's coordinates and units (in any of the scan's
+    /// formats), written as a mesh of its own on the same skin; repeat for several.
     #[arg(long, value_name = "GARMENT")]
     garment: Vec<PathBuf>,
     /// Where the feet touch the floor: as the motion has them, or held in place while

@@ -3,7 +3,8 @@
 //! orders, binary and ASCII STL and GLB, under an extension that says nothing (the format
 //! is found from the content), measures with the same units, axes and pose and every joint
 //! within 0.1% of stature of the OBJ's; each converts, passes the check, the validator and
-//! three.js; vertex colours come out as `COLOR_0`.
+//! three.js; vertex colours come out as `COLOR_0`. The sample trousers, read the same way
+//! as a garment, dress the mannequin as their OBJ does.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -241,6 +242,49 @@ fn every_corpus_body_reads_alike_from_every_format() {
     let bvh = corpus.join("motions/cmu_mb2010_walk_crlf.bvh");
     for body in corpus_bodies(&corpus) {
         every_format_of(test, &body, &bvh, &dir);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_garment_reads_alike_from_every_format() {
+    // The sample trousers in every format dress the mannequin as the OBJ does: the garment
+    // is named after its file, and matched, filled in, kept out and checked alike.
+    let dir = temp_dir("formats-garment");
+    let dress = |garment: &Path| {
+        let options = bvh2gltf::convert::Options {
+            scan: root().join("samples/mannequin.obj"),
+            bvh: root().join("samples/dance.bvh"),
+            out: dir.join("out.glb"),
+            garments: vec![garment.to_path_buf()],
+            ..Default::default()
+        };
+        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
+        assert!(report.check.passed, "{}", garment.display());
+        report.garments.into_iter().next().unwrap()
+    };
+    let obj = root().join("samples/trousers.obj");
+    let reference = dress(&obj);
+    for (name, path, _) in write_formats(&obj, &dir) {
+        let g = dress(&path);
+        let inside = g.inside.unwrap();
+        println!(
+            "trousers as {name}: {} vertices, {} matched, {} filled, {} lifted, inside {:.2}% at rest and {:.2}% at worst",
+            g.vertices,
+            g.matched,
+            g.filled,
+            g.lifted,
+            100.0 * inside.rest,
+            100.0 * inside.worst
+        );
+        assert_eq!(g.name, path.file_stem().unwrap().to_string_lossy(), "{name}");
+        assert_eq!(
+            (g.vertices, g.matched, g.filled),
+            (reference.vertices, reference.matched, reference.filled),
+            "{name}"
+        );
+        let (a, b) = (inside, reference.inside.unwrap());
+        assert!((a.rest - b.rest).abs() < 1e-3 && (a.worst - b.worst).abs() < 1e-3, "{name}: {a:?} against {b:?}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
