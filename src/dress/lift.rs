@@ -3,7 +3,8 @@
 //! coming over its own skin), a vertex that rides its skin is carried into the fold. Moved out at
 //! rest away from the skin it was matched to ([`outward`]), by as far as the fold reaches, it
 //! rides its skin that much further out and clears it; the cloth around it rises with it
-//! ([`apply`]). The move is kept only where it takes
+//! ([`apply`]), and no face of the garment turns more than 35 degrees from its fitted way
+//! (`smooth_swells`): a swell, not a lump or a fold. The move is kept only where it takes
 //! the vertex out of the body at more of the dressing poses than before and at none fewer,
 //! and stretches its edges no further in motion (a lifted vertex lies further from the
 //! joints it bends about); where another part of the body comes over the skin (one thigh
@@ -43,6 +44,16 @@ const EASE: f32 = 0.5;
 
 /// The least eased lift made, metres: the foot of the swell.
 const LEAST_EASED_M: f32 = 1e-4;
+
+/// The cosine of the most a lift may turn a face of the garment from its fitted way
+/// (35 degrees): a swell eased at [`EASE`] turns its faces by some 27 degrees; a face turned
+/// further is the side of a lump, or folded over.
+const MOST_TURN_COS: f32 = 0.819;
+
+/// How much of its lift a vertex keeps at each step of lowering a face that turns too far,
+/// and how many steps it is lowered by before it is not lifted at all.
+const LOWER: f32 = 0.7;
+const LOWERINGS: usize = 32;
 
 /// How far to lift those of `still_inside` (garment vertices outside the body at rest that
 /// their weights leave inside it at some of `poses`, with whether they are at each) that
@@ -134,7 +145,10 @@ pub fn lift(
 /// `h - EASE * d`, so that a lifted patch is a swell of the cloth rather than a step (on a
 /// garment finer than the lift is high, a step is a lump). A vertex eased but not chosen is
 /// left where it is if the easing puts it inside the body (`proxy`) at rest or at one of
-/// `poses`. Returns how many positions moved.
+/// `poses`. The lifts then come down where they turn a face of the garment (`triangles`,
+/// between representatives) more than 35 degrees from its fitted way (`smooth_swells`):
+/// lifts that vary from vertex to vertex, or an easing the body stopped, would make lumps and
+/// folds of the cloth. Returns how many positions moved.
 #[allow(clippy::too_many_arguments)]
 pub fn apply(
     chosen: &[f32],
@@ -142,6 +156,7 @@ pub fn apply(
     normals: &[Vec3],
     weld: &[u32],
     neighbours: &[Vec<u32>],
+    triangles: &[[u32; 3]],
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
@@ -196,6 +211,10 @@ pub fn apply(
             amounts[v] = chosen[v];
         }
     }
+    smooth_swells(&mut amounts, positions, &directions, triangles);
+    for v in 0..positions.len() {
+        amounts[v] = amounts[rep(v)];
+    }
     let mut moved = 0;
     for v in 0..positions.len() {
         if amounts[v] > 0.0 {
@@ -206,6 +225,43 @@ pub fn apply(
         }
     }
     moved
+}
+
+/// Lowers the lifts (`amounts` along `directions`, of representatives) until no face of
+/// `triangles` turns more than the cosine [`MOST_TURN_COS`] from its fitted way: at each step,
+/// the highest corner of every face that turns further comes down by [`LOWER`], and after
+/// [`LOWERINGS`] steps all the way.
+fn smooth_swells(amounts: &mut [f32], positions: &[Vec3], directions: &[Option<Vec3>], triangles: &[[u32; 3]]) {
+    let faces: Vec<[u32; 3]> =
+        triangles.iter().filter(|t| t.iter().any(|&v| amounts[v as usize] > 0.0)).copied().collect();
+    let normal = |t: &[u32; 3], amounts: Option<&[f32]>| {
+        let at = |v: u32| {
+            let v = v as usize;
+            positions[v] + directions[v].unwrap_or(Vec3::ZERO) * amounts.map_or(0.0, |a| a[v])
+        };
+        (at(t[1]) - at(t[0])).cross(at(t[2]) - at(t[0]))
+    };
+    let fitted: Vec<Vec3> = faces.iter().map(|t| normal(t, None)).collect();
+    for step in 0.. {
+        let mut lower: Vec<usize> = faces
+            .iter()
+            .zip(&fitted)
+            .filter(|(t, fitted)| {
+                let lifted = normal(t, Some(amounts));
+                fitted.dot(lifted) < MOST_TURN_COS * fitted.length() * lifted.length()
+            })
+            .map(|(t, _)| t.iter().map(|&v| v as usize).max_by(|a, b| amounts[*a].total_cmp(&amounts[*b])).unwrap_or(0))
+            .collect();
+        if lower.is_empty() {
+            return;
+        }
+        lower.sort_unstable();
+        lower.dedup();
+        for v in lower {
+            let lowered = amounts[v] * LOWER;
+            amounts[v] = if step < LOWERINGS && lowered >= LEAST_EASED_M { lowered } else { 0.0 };
+        }
+    }
 }
 
 /// How deep each of `vertices` lies in the body at worst over the poses it is inside at
@@ -315,6 +371,7 @@ mod tests {
             &[Vec3::Z; 5],
             &[0, 1, 2, 3, 4],
             &neighbours,
+            &[],
             &weights,
             &body,
             &proxy,
@@ -325,6 +382,37 @@ mod tests {
         let heights: Vec<f32> = garment.iter().map(|p| ((p.z - 1.01) * 1e4).round() / 1e4).collect();
         assert_eq!(heights, [0.02, 0.015, 0.01, 0.0, 0.0]);
         assert_eq!(moved, 3);
+    }
+
+    #[test]
+    fn a_lift_that_makes_a_lump_is_lowered_and_a_swell_is_kept() {
+        // A flat grid 1 cm apart, 9 x 5 vertices, its quads in two triangles; two patches of
+        // one vertex each: 1.5 cm up (a spike) and 3 mm up (a swell).
+        let at = |x: usize, y: usize| (y * 9 + x) as u32;
+        let positions: Vec<Vec3> =
+            (0..45).map(|v| Vec3::new(0.01 * (v % 9) as f32, 0.01 * (v / 9) as f32, 0.0)).collect();
+        let triangles: Vec<[u32; 3]> = (0..4)
+            .flat_map(|y| {
+                (0..8).flat_map(move |x| {
+                    [[at(x, y), at(x + 1, y), at(x + 1, y + 1)], [at(x, y), at(x + 1, y + 1), at(x, y + 1)]]
+                })
+            })
+            .collect();
+        let directions = vec![Some(Vec3::Z); positions.len()];
+        let mut amounts = vec![0.0f32; positions.len()];
+        let (spike, swell) = (at(2, 2) as usize, at(6, 2) as usize);
+        (amounts[spike], amounts[swell]) = (0.015, 0.003);
+        smooth_swells(&mut amounts, &positions, &directions, &triangles);
+        // Lowered four times: 3.6 mm turns the steepest faces (rising across a diagonal, 1.4
+        // in 1) by 27 degrees; 5.1 mm, once less, by 36.
+        assert!((amounts[spike] - 0.015 * LOWER.powi(4)).abs() < 1e-6, "{}", amounts[spike]);
+        assert_eq!(amounts[swell], 0.003);
+        // No face turns more than 35 degrees.
+        let lifted: Vec<Vec3> = positions.iter().zip(&amounts).map(|(p, a)| *p + Vec3::Z * *a).collect();
+        for t in &triangles {
+            let n = |p: &[Vec3]| (p[t[1] as usize] - p[t[0] as usize]).cross(p[t[2] as usize] - p[t[0] as usize]);
+            assert!(n(&positions).angle_between(n(&lifted)).to_degrees() <= 35.0, "{t:?}");
+        }
     }
 
     #[test]

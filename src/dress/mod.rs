@@ -154,7 +154,7 @@ pub fn dress(
             let lifts =
                 lift::lift(&scene, &normals, &neighbours, &weights, body, &proxy, poses, &still_inside, stature_m);
             let chosen = clusters.spread(&lifts, scene.len());
-            lift::apply(&chosen, &mut scene, &normals, &weld, &neighbours, &weights, body, &proxy, poses)
+            lift::apply(&chosen, &mut scene, &normals, &weld, &neighbours, &welded, &weights, body, &proxy, poses)
         };
         let watched = if clusters.cell.is_some() { clusters.reps.clone() } else { (0..scene.len()).collect() };
         let under_own_skin_worst = under_own_skin(&scene, &watched, &weights, &own_skin, poses);
