@@ -519,7 +519,8 @@ fn the_dressed_sample_converts_and_plays_alike_everywhere() {
 }
 
 /// The mannequin dressed in `garment`, moved by `bvh`, written to `out`; its check passes.
-fn dress_mannequin(bvh: PathBuf, garment: PathBuf, out: PathBuf) -> bvh2gltf::convert::Report {
+pub(crate) fn dress_mannequin(bvh: PathBuf, garment: PathBuf, out: PathBuf) -> bvh2gltf::convert::Report {
+    let named = garment.display().to_string();
     let options = bvh2gltf::convert::Options {
         scan: root().join("samples/mannequin.obj"),
         bvh,
@@ -528,7 +529,7 @@ fn dress_mannequin(bvh: PathBuf, garment: PathBuf, out: PathBuf) -> bvh2gltf::co
         ..Default::default()
     };
     let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
-    assert!(report.check.passed);
+    assert!(report.check.passed, "{named}");
     report
 }
 

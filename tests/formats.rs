@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use bvh2gltf::body::BodyMesh;
 use bvh2gltf::scan::{survey, Survey};
 
-use crate::convert::{convert_and_verify_with, print_row, temp_dir};
+use crate::convert::{convert_and_verify_with, dress_mannequin, print_row, temp_dir};
 use crate::util::{corpus, corpus_bodies, root};
 
 /// A colour per vertex from its position, so that it is not constant.
@@ -252,15 +252,7 @@ fn a_garment_reads_alike_from_every_format() {
     // is named after its file, and matched, filled in, kept out and checked alike.
     let dir = temp_dir("formats-garment");
     let dress = |garment: &Path| {
-        let options = bvh2gltf::convert::Options {
-            scan: root().join("samples/mannequin.obj"),
-            bvh: root().join("samples/dance.bvh"),
-            out: dir.join("out.glb"),
-            garments: vec![garment.to_path_buf()],
-            ..Default::default()
-        };
-        let report = bvh2gltf::convert::convert_with_progress(&options, &mut |_| {}).unwrap().report;
-        assert!(report.check.passed, "{}", garment.display());
+        let report = dress_mannequin(root().join("samples/dance.bvh"), garment.to_path_buf(), dir.join("out.glb"));
         report.garments.into_iter().next().unwrap()
     };
     let obj = root().join("samples/trousers.obj");
