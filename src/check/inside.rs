@@ -24,11 +24,12 @@ const RAY_OFFSET: Vec2 = Vec2::new(1.234_567e-6, 2.345_678e-6);
 /// seen from outside) by the rays from each of `points` along +z and along -z.
 pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<Crossings> {
     let rays: Vec<Vec2> = points.iter().map(|p| Vec2::new(p.x, p.y) + RAY_OFFSET).collect();
-    let Some(grid) = Columns::over(&rays) else { return vec![Crossings::default(); points.len()] };
+    let Some(grid) = Columns::over(&rays, points) else { return vec![Crossings::default(); points.len()] };
     let slots = few_rays_slots(&rays, positions, triangles.len());
-    // A few runs of triangles per thread, each counting into its own crossings.
+    // A few runs of triangles per thread, each counting into its own crossings, kept in the
+    // columns' order: the points a triangle meets lie side by side.
     let run = triangles.len().div_ceil(2 * rayon::current_num_threads()).max(1 << 12);
-    triangles
+    let counts = triangles
         .par_chunks(run)
         .map(|chunk| {
             let mut counts = vec![Crossings::default(); points.len()];
@@ -42,19 +43,21 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                 let [a, b, c] = t.map(|v| positions[v as usize]);
                 let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
                 let Some((first, last)) = grid.cells(Vec2::new(lo.x, lo.y), Vec2::new(hi.x, hi.y)) else { continue };
+                let Some(flat) = Flat::new(a, b, c) else { continue };
+                // Facing +z (counter-clockwise seen from above): the surface is left going up
+                // the ray.
+                let facing = flat.area.signum() as i32;
                 for y in first[1]..=last[1] {
-                    for x in first[0]..=last[0] {
-                        for &i in grid.bins.cell(y * grid.dims[0] + x) {
-                            let q = rays[i as usize];
-                            if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
-                                continue;
-                            }
-                            if let Some(z) = crossing(q, a, b, c) {
-                                // Facing +z (counter-clockwise seen from above): the surface is
-                                // left going up the ray.
-                                let facing = (b - a).cross(c - a).z.signum() as i32;
-                                counts[i as usize].add(z > points[i as usize].z, facing);
-                            }
+                    let row = y * grid.dims[0];
+                    let span = grid.starts[row + first[0]] as usize..grid.starts[row + last[0] + 1] as usize;
+                    for ((q, z), count) in
+                        grid.rays[span.clone()].iter().zip(&grid.z[span.clone()]).zip(&mut counts[span])
+                    {
+                        if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
+                            continue;
+                        }
+                        if let Some(at) = flat.crossing(*q) {
+                            count.add(at > *z, facing);
                         }
                     }
                 }
@@ -69,7 +72,12 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                 }
                 x
             },
-        )
+        );
+    let mut out = vec![Crossings::default(); points.len()];
+    for (&i, c) in grid.order.iter().zip(counts) {
+        out[i as usize] = c;
+    }
+    out
 }
 
 /// At most this many rays are few enough for [`few_rays_slots`].
@@ -116,20 +124,29 @@ pub fn points_inside_by_parity(positions: &[Vec3], triangles: &[[u32; 3]], point
     crossings(positions, triangles, points).iter().map(Crossings::inside_by_parity).collect()
 }
 
-/// The points binned into columns over their footprint, about two to a column.
+/// Columns over the points' box per point.
+const COLUMNS_PER_POINT: f32 = 8.0;
+
+/// The points binned into columns over their footprint, [`COLUMNS_PER_POINT`], and stored
+/// column after column (x fastest), so that the points of a run of columns lie side by side.
 struct Columns {
     /// The points' box.
     lo: Vec2,
     hi: Vec2,
     /// Columns per unit of length.
-    per_cell: f32,
+    per_cell: Vec2,
     dims: [usize; 2],
-    bins: Bins,
+    /// Per column, the start of its points in the lists below; one more than the columns.
+    starts: Vec<u32>,
+    /// The rays' x and y, the points' z and their numbers, column after column.
+    rays: Vec<Vec2>,
+    z: Vec<f32>,
+    order: Vec<u32>,
 }
 
 impl Columns {
     /// `None` for no points.
-    fn over(rays: &[Vec2]) -> Option<Columns> {
+    fn over(rays: &[Vec2], points: &[Vec3]) -> Option<Columns> {
         let (lo, hi) = rays
             .iter()
             .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), r| (lo.min(*r), hi.max(*r)));
@@ -137,19 +154,32 @@ impl Columns {
             return None;
         }
         let extent = (hi - lo).max(Vec2::splat(1e-6));
-        // About two points a column, and at most 2^22 columns.
-        let cell = (extent.x * extent.y / (rays.len() as f32 / 2.0).max(1.0))
+        // About one point in eight columns over the box, and at most 2^22 columns: the points
+        // of a garment crowd where it is seen edge-on (the sides of a leg), and so do the
+        // body's triangles; a triangle meets the points of a run of columns at once.
+        // Columns four times as tall as wide: a triangle costs a run per row it covers.
+        let side = (extent.x * extent.y / (rays.len() as f32 * COLUMNS_PER_POINT).max(1.0))
             .sqrt()
             .max((extent.x * extent.y / (1 << 22) as f32).sqrt())
             .max(1e-6);
-        let dims = [(extent.x / cell) as usize + 1, (extent.y / cell) as usize + 1];
-        let mut grid = Columns { lo, hi, per_cell: 1.0 / cell, dims, bins: Bins::default() };
+        let cell = Vec2::new(side / 2.0, side * 2.0);
+        let dims = [(extent.x / cell.x) as usize + 1, (extent.y / cell.y) as usize + 1];
         let at = |r: Vec2| {
             let c = ((r - lo) / cell).as_uvec2();
             (c.y as usize).min(dims[1] - 1) * dims[0] + (c.x as usize).min(dims[0] - 1)
         };
-        grid.bins = Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
-        Some(grid)
+        let Bins { starts, items: order } =
+            Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
+        Some(Columns {
+            lo,
+            hi,
+            per_cell: 1.0 / cell,
+            dims,
+            starts,
+            rays: order.iter().map(|&i| rays[i as usize]).collect(),
+            z: order.iter().map(|&i| points[i as usize].z).collect(),
+            order,
+        })
     }
 
     /// The first and last column (x, y) a footprint from `lo` to `hi` covers; `None` when it
@@ -203,17 +233,31 @@ impl Crossings {
     }
 }
 
-/// Where the line along z through `q` (x, y) crosses triangle `abc` (its z there), if it does.
-fn crossing(q: Vec2, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
-    let (a2, b2, c2) = (Vec2::new(a.x, a.y), Vec2::new(b.x, b.y), Vec2::new(c.x, c.y));
-    let area = (b2 - a2).perp_dot(c2 - a2);
-    if area == 0.0 {
-        return None;
+/// A triangle seen along z: its corners' x and y, its z, and twice its signed area there.
+struct Flat {
+    a: Vec2,
+    b: Vec2,
+    c: Vec2,
+    z: Vec3,
+    area: f32,
+}
+
+impl Flat {
+    /// `None` for a triangle edge-on to z.
+    fn new(a: Vec3, b: Vec3, c: Vec3) -> Option<Flat> {
+        let (a2, b2, c2) = (Vec2::new(a.x, a.y), Vec2::new(b.x, b.y), Vec2::new(c.x, c.y));
+        let area = (b2 - a2).perp_dot(c2 - a2);
+        (area != 0.0).then_some(Flat { a: a2, b: b2, c: c2, z: Vec3::new(a.z, b.z, c.z), area })
     }
-    let u = (b2 - q).perp_dot(c2 - q) / area;
-    let v = (c2 - q).perp_dot(a2 - q) / area;
-    let w = 1.0 - u - v;
-    (u >= 0.0 && v >= 0.0 && w >= 0.0).then_some(u * a.z + v * b.z + w * c.z)
+
+    /// Where the line along z through `q` (x, y) crosses the triangle (its z there), if it
+    /// does.
+    fn crossing(&self, q: Vec2) -> Option<f32> {
+        let u = (self.b - q).perp_dot(self.c - q) / self.area;
+        let v = (self.c - q).perp_dot(self.a - q) / self.area;
+        let w = 1.0 - u - v;
+        (u >= 0.0 && v >= 0.0 && w >= 0.0).then_some(u * self.z.x + v * self.z.y + w * self.z.z)
+    }
 }
 
 /// How much of a garment lies inside the body, at rest and over the checked frames: all of
@@ -314,7 +358,7 @@ mod tests {
                 .iter()
                 .filter_map(|t| {
                     let [a, b, c] = t.map(|v| positions[v as usize]);
-                    crossing(q, a, b, c)
+                    Flat::new(a, b, c).and_then(|f| f.crossing(q))
                 })
                 .collect();
             let above = zs.iter().filter(|z| **z > p.z).count() as u32;
@@ -354,6 +398,20 @@ mod tests {
         assert_every_crossing_found(&positions, &triangles, &points, &got);
         assert!(got.iter().any(Crossings::inside_by_parity) && !got.iter().all(Crossings::inside_by_parity));
         assert!(crossings(&positions, &triangles, &[]).is_empty());
+        // A fine sphere and a shell of points just off it, crowded where it is seen edge-on
+        // (as a garment is at the sides of a leg): many points to a run of columns.
+        let (positions, triangles) = unit_sphere(24, 48);
+        let points: Vec<Vec3> = (0..3000)
+            .map(|i| {
+                let (polar, azimuth) = (0.37 + 0.001 * i as f32, 0.618_034 * i as f32);
+                let r = if i % 2 == 0 { 1.01 } else { 0.99 };
+                r * Vec3::new(polar.sin() * azimuth.cos(), polar.cos(), polar.sin() * azimuth.sin())
+            })
+            .collect();
+        let got = crossings(&positions, &triangles, &points);
+        assert_every_crossing_found(&positions, &triangles, &points, &got);
+        let inside = got.iter().filter(|c| c.inside_by_parity()).count();
+        assert!((1400..=1600).contains(&inside), "{inside}");
     }
 
     #[test]
