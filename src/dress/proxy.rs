@@ -18,6 +18,7 @@
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
+use crate::bins::Bins;
 use crate::skin::garment::BodySurface;
 use crate::skin::Influences;
 
@@ -90,27 +91,36 @@ fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
             used[v as usize] = true;
         }
     }
-    let lo = body.positions.iter().zip(&used).filter(|(_, u)| **u).fold(Vec3::INFINITY, |lo, (p, _)| lo.min(*p));
-    // 21 bits a coordinate: cells of a body are far fewer than 2^21 along any axis.
-    let key = |p: Vec3| {
-        let c = ((p - lo) / cell).as_uvec3().min(glam::UVec3::splat((1 << 21) - 1));
-        (u64::from(c.z) << 42) | (u64::from(c.y) << 21) | u64::from(c.x)
+    let (lo, hi) = body
+        .positions
+        .iter()
+        .zip(&used)
+        .filter(|(_, u)| **u)
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)));
+    // The cells of the used vertices' box, counted out (`Bins`): each cell's vertices in
+    // ascending order, the cells z, y, x first to last. At most 2^24 of them.
+    let grid = |cell: f32| ((hi - lo) / cell).max(Vec3::ZERO).as_uvec3().min(glam::UVec3::splat(1 << 24)) + 1;
+    let mut cell = cell;
+    while grid(cell).as_dvec3().element_product() > f64::from(1 << 24) {
+        cell *= 1.25;
+    }
+    let dims = grid(cell);
+    let cell_of = |p: Vec3| {
+        let c = ((p - lo) / cell).as_uvec3().min(dims - 1);
+        (c.z as usize * dims.y as usize + c.y as usize) * dims.x as usize + c.x as usize
     };
-    let mut keyed: Vec<(u64, u32)> = (0..body.positions.len())
-        .into_par_iter()
-        .filter(|&v| used[v])
-        .map(|v| (key(body.positions[v]), v as u32))
-        .collect();
-    keyed.par_sort_unstable();
+    let cells = Bins::new(dims.x as usize * dims.y as usize * dims.z as usize, |f| {
+        (0..body.positions.len()).filter(|&v| used[v]).for_each(|v| f(v as u32, cell_of(body.positions[v])));
+    });
     let mut merged_as = vec![u32::MAX; body.positions.len()];
     let (mut positions, mut influences) = (Vec::new(), Vec::new());
-    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
-        let sum = run.iter().fold(Vec3::ZERO, |s, (_, v)| s + body.positions[*v as usize]);
-        for (_, v) in run {
+    for run in cells.starts.windows(2).map(|w| &cells.items[w[0] as usize..w[1] as usize]).filter(|r| !r.is_empty()) {
+        let sum = run.iter().fold(Vec3::ZERO, |s, v| s + body.positions[*v as usize]);
+        for v in run {
             merged_as[*v as usize] = positions.len() as u32;
         }
         positions.push(sum / run.len() as f32);
-        influences.push(body.influences[run[0].1 as usize]);
+        influences.push(body.influences[run[0] as usize]);
     }
     let triangles = body
         .triangles
@@ -158,6 +168,10 @@ mod tests {
         for (k, (p, inside)) in points.iter().zip(inside).enumerate() {
             assert_eq!(inside, k % 2 == 0, "{p}");
         }
+        // Cubes far too small for the body's box are made larger: at most 2^24 of them, each
+        // vertex its own cube or a pole's copies one.
+        let proxy = merged(&body, 1e-9);
+        assert!(proxy.positions.len() <= positions.len() && proxy.triangles.len() * 2 > triangles.len());
         // A body small enough is kept as it is.
         let proxy = Proxy::new(&body, &[vec![Mat4::from_translation(Vec3::X)]]);
         assert_eq!(proxy.triangles, triangles);
