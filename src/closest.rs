@@ -258,7 +258,9 @@ pub fn bounds(points: impl IntoIterator<Item = Vec3>) -> (Vec3, Vec3) {
 
 /// The point of triangle `abc` closest to `p`, and its barycentric coordinates (Ericson,
 /// "Real-Time Collision Detection", 5.1.5: by the Voronoi regions of the vertices, edges
-/// and face).
+/// and face). Kept out of line: inlined into [`TriangleTree::closest`]'s search, it makes
+/// that loop slower (100k queries of the bench's trousers: 259-260 ms against 240 ms).
+#[inline(never)]
 pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Vec3) {
     let (ab, ac, ap) = (b - a, c - a, p - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));
