@@ -95,6 +95,22 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
         }
     });
     let moving: Vec<u32> = (0..influences.len() as u32).filter(|&v| free[v as usize]).collect();
+    // What each neighbour of a moving vertex passes it in a round (beside `neighbours`' list),
+    // and what it keeps of its own: the same every round.
+    let mut shares = vec![0.0f32; neighbours.items.len()];
+    let mut own = vec![1.0f32; influences.len()];
+    for &v in &moving {
+        let (start, end) = (neighbours.starts[v as usize] as usize, neighbours.starts[v as usize + 1] as usize);
+        let around = &neighbours.items[start..end];
+        let here = positions[v as usize];
+        let length = |n: &u32| here.distance(positions[*n as usize]).max(reach.voxel * 1e-4);
+        let closeness: f32 = around.iter().map(|n| 1.0 / length(n)).sum();
+        for (n, share) in around.iter().zip(&mut shares[start..end]) {
+            let l = length(n);
+            *share = NEIGHBOUR_SHARE / (l * closeness) * (reach.spread / l).powi(2).min(1.0);
+            own[v as usize] -= *share;
+        }
+    }
     let mut current: Vec<Influences> = influences.to_vec();
     for _ in 0..ROUNDS {
         let next: Vec<Influences> = moving
@@ -102,19 +118,13 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
             .map_init(
                 || Vec::with_capacity(32),
                 |pairs: &mut Vec<(u16, f32)>, &v| {
-                    let around = neighbours.cell(v as usize);
-                    let here = positions[v as usize];
-                    let length = |n: &u32| here.distance(positions[*n as usize]).max(reach.voxel * 1e-4);
-                    let closeness: f32 = around.iter().map(|n| 1.0 / length(n)).sum();
+                    let (start, end) =
+                        (neighbours.starts[v as usize] as usize, neighbours.starts[v as usize + 1] as usize);
                     pairs.clear();
-                    let mut own = 1.0;
-                    for n in around {
-                        let l = length(n);
-                        let w = NEIGHBOUR_SHARE / (l * closeness) * (reach.spread / l).powi(2).min(1.0);
-                        current[*n as usize].add_to(pairs, w);
-                        own -= w;
+                    for (n, w) in neighbours.items[start..end].iter().zip(&shares[start..end]) {
+                        current[*n as usize].add_to(pairs, *w);
                     }
-                    current[v as usize].add_to(pairs, own);
+                    current[v as usize].add_to(pairs, own[v as usize]);
                     Influences::top_four(pairs.iter().copied())
                 },
             )
