@@ -32,7 +32,13 @@ impl Bins {
 
     /// The items of cell `c`.
     pub fn cell(&self, c: usize) -> &[u32] {
-        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+        &self.items[self.span(c, c)]
+    }
+
+    /// Where the items of cells `first` to `last` (both included) lie in `items`: side by
+    /// side, cell after cell.
+    pub fn span(&self, first: usize, last: usize) -> std::ops::Range<usize> {
+        self.starts[first] as usize..self.starts[last + 1] as usize
     }
 }
 
@@ -47,6 +53,7 @@ mod tests {
         assert_eq!(bins.cell(0), &[1]);
         assert_eq!(bins.cell(1), &[3]);
         assert_eq!(bins.cell(2), &[0, 2, 3]);
+        assert_eq!(&bins.items[bins.span(1, 2)], &[3, 0, 2, 3]);
         assert!(bins.cell(3).is_empty());
         assert_eq!(bins.starts.len(), 5);
     }

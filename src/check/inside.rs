@@ -49,7 +49,7 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                 let facing = flat.area.signum() as i32;
                 for y in first[1]..=last[1] {
                     let row = y * grid.dims[0];
-                    let span = grid.starts[row + first[0]] as usize..grid.starts[row + last[0] + 1] as usize;
+                    let span = grid.bins.span(row + first[0], row + last[0]);
                     for ((q, z), count) in
                         grid.rays[span.clone()].iter().zip(&grid.z[span.clone()]).zip(&mut counts[span])
                     {
@@ -74,7 +74,7 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
             },
         );
     let mut out = vec![Crossings::default(); points.len()];
-    for (&i, c) in grid.order.iter().zip(counts) {
+    for (&i, c) in grid.bins.items.iter().zip(counts) {
         out[i as usize] = c;
     }
     out
@@ -136,12 +136,11 @@ struct Columns {
     /// Columns per unit of length.
     per_cell: Vec2,
     dims: [usize; 2],
-    /// Per column, the start of its points in the lists below; one more than the columns.
-    starts: Vec<u32>,
-    /// The rays' x and y, the points' z and their numbers, column after column.
+    /// The points' numbers, column after column.
+    bins: Bins,
+    /// The rays' x and y and the points' z, in the same order.
     rays: Vec<Vec2>,
     z: Vec<f32>,
-    order: Vec<u32>,
 }
 
 impl Columns {
@@ -168,17 +167,15 @@ impl Columns {
             let c = ((r - lo) / cell).as_uvec2();
             (c.y as usize).min(dims[1] - 1) * dims[0] + (c.x as usize).min(dims[0] - 1)
         };
-        let Bins { starts, items: order } =
-            Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
+        let bins = Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
         Some(Columns {
             lo,
             hi,
             per_cell: 1.0 / cell,
             dims,
-            starts,
-            rays: order.iter().map(|&i| rays[i as usize]).collect(),
-            z: order.iter().map(|&i| points[i as usize].z).collect(),
-            order,
+            rays: bins.items.iter().map(|&i| rays[i as usize]).collect(),
+            z: bins.items.iter().map(|&i| points[i as usize].z).collect(),
+            bins,
         })
     }
 

@@ -109,12 +109,13 @@ fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
         let c = ((p - lo) / cell).as_uvec3().min(dims - 1);
         (c.z as usize * dims.y as usize + c.y as usize) * dims.x as usize + c.x as usize
     };
-    let cells = Bins::new(dims.x as usize * dims.y as usize * dims.z as usize, |f| {
+    let count = dims.x as usize * dims.y as usize * dims.z as usize;
+    let cells = Bins::new(count, |f| {
         (0..body.positions.len()).filter(|&v| used[v]).for_each(|v| f(v as u32, cell_of(body.positions[v])));
     });
     let mut merged_as = vec![u32::MAX; body.positions.len()];
     let (mut positions, mut influences) = (Vec::new(), Vec::new());
-    for run in cells.starts.windows(2).map(|w| &cells.items[w[0] as usize..w[1] as usize]).filter(|r| !r.is_empty()) {
+    for run in (0..count).map(|c| cells.cell(c)).filter(|r| !r.is_empty()) {
         let sum = run.iter().fold(Vec3::ZERO, |s, v| s + body.positions[*v as usize]);
         for v in run {
             merged_as[*v as usize] = positions.len() as u32;

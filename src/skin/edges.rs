@@ -100,12 +100,12 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
     let mut shares = vec![0.0f32; neighbours.items.len()];
     let mut own = vec![1.0f32; influences.len()];
     for &v in &moving {
-        let (start, end) = (neighbours.starts[v as usize] as usize, neighbours.starts[v as usize + 1] as usize);
-        let around = &neighbours.items[start..end];
+        let span = neighbours.span(v as usize, v as usize);
+        let around = &neighbours.items[span.clone()];
         let here = positions[v as usize];
         let length = |n: &u32| here.distance(positions[*n as usize]).max(reach.voxel * 1e-4);
         let closeness: f32 = around.iter().map(|n| 1.0 / length(n)).sum();
-        for (n, share) in around.iter().zip(&mut shares[start..end]) {
+        for (n, share) in around.iter().zip(&mut shares[span]) {
             let l = length(n);
             *share = NEIGHBOUR_SHARE / (l * closeness) * (reach.spread / l).powi(2).min(1.0);
             own[v as usize] -= *share;
@@ -118,10 +118,9 @@ pub fn smooth(influences: &mut [Influences], positions: &[Vec3], weld: &[u32], t
             .map_init(
                 || Vec::with_capacity(32),
                 |pairs: &mut Vec<(u16, f32)>, &v| {
-                    let (start, end) =
-                        (neighbours.starts[v as usize] as usize, neighbours.starts[v as usize + 1] as usize);
+                    let span = neighbours.span(v as usize, v as usize);
                     pairs.clear();
-                    for (n, w) in neighbours.items[start..end].iter().zip(&shares[start..end]) {
+                    for (n, w) in neighbours.items[span.clone()].iter().zip(&shares[span]) {
                         current[*n as usize].add_to(pairs, *w);
                     }
                     current[v as usize].add_to(pairs, own[v as usize]);
