@@ -3,6 +3,14 @@
 use gltf_json as json;
 use json::validation::{Checked::Valid, USize64};
 use json::Index;
+use rayon::prelude::*;
+
+/// Writes `values` into `out` as little-endian floats, side by side.
+pub(super) fn put_floats(out: &mut [u8], values: &[f32]) {
+    for (out, v) in out.chunks_exact_mut(4).zip(values) {
+        out.copy_from_slice(&v.to_le_bytes());
+    }
+}
 
 /// Collects the bytes of one buffer.
 pub(super) struct BinBuilder {
@@ -39,6 +47,29 @@ impl BinBuilder {
             for v in values {
                 bytes.extend_from_slice(&v.to_le_bytes());
             }
+        })
+    }
+
+    /// Appends `size` bytes for each of `items`, each written by `write` into its own bytes,
+    /// on all threads side by side, and adds their view.
+    pub(super) fn each<T: Sync>(
+        &mut self,
+        root: &mut json::Root,
+        items: &[T],
+        size: usize,
+        target: Option<json::buffer::Target>,
+        write: impl Fn(&T, &mut [u8]) + Sync,
+    ) -> Index<json::buffer::View> {
+        // Runs of items per task: a few tasks per thread, each writing a run of bytes.
+        const RUN: usize = 1 << 14;
+        self.view_of(root, target, None, |bytes| {
+            let start = bytes.len();
+            bytes.resize(start + items.len() * size, 0);
+            bytes[start..].par_chunks_mut(RUN * size).zip(items.par_chunks(RUN)).for_each(|(out, items)| {
+                for (out, item) in out.chunks_exact_mut(size).zip(items) {
+                    write(item, out);
+                }
+            });
         })
     }
 

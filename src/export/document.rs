@@ -11,7 +11,7 @@ use json::buffer::Target;
 use json::validation::{Checked::Valid, USize64};
 use json::Index;
 
-use super::buffers::BinBuilder;
+use super::buffers::{put_floats, BinBuilder};
 use super::{Asset, SkinnedMesh};
 use crate::error::{Error, Mismatch, Result};
 
@@ -118,7 +118,8 @@ fn push_mesh(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh, wide_
         .positions
         .iter()
         .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-    let pos_view = bin.floats(root, m.positions.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
+    let array = Some(Target::ArrayBuffer);
+    let pos_view = bin.each(root, &m.positions, 12, array, |p, out| put_floats(out, &p.to_array()));
     let pos = root.push(accessor(
         pos_view,
         m.positions.len(),
@@ -126,34 +127,46 @@ fn push_mesh(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh, wide_
         T::Vec3,
         Some((serde_json::json!(pmin.to_array()), serde_json::json!(pmax.to_array()))),
     ));
-    let nrm_view = bin.floats(root, m.normals.iter().flat_map(|p| p.to_array()), Some(Target::ArrayBuffer));
+    let nrm_view = bin.each(root, &m.normals, 12, array, |n, out| put_floats(out, &n.to_array()));
     let nrm = root.push(accessor(nrm_view, m.normals.len(), C::F32, T::Vec3, None));
     let mut attributes = std::collections::BTreeMap::new();
     attributes.insert(Valid(json::mesh::Semantic::Positions), pos);
     attributes.insert(Valid(json::mesh::Semantic::Normals), nrm);
     if !m.uvs.is_empty() {
         // glTF's V runs down the image; OBJ's up.
-        let view = bin.floats(root, m.uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]), Some(Target::ArrayBuffer));
+        let view = bin.each(root, &m.uvs, 8, array, |t, out| put_floats(out, &[t.x, 1.0 - t.y]));
         let a = root.push(accessor(view, m.uvs.len(), C::F32, T::Vec2, None));
         attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), a);
     }
     if !m.colours.is_empty() {
-        let view = bin.floats(root, m.colours.iter().flatten().copied(), Some(Target::ArrayBuffer));
+        let view = bin.each(root, &m.colours, 16, array, |c, out| put_floats(out, c));
         let a = root.push(accessor(view, m.colours.len(), C::F32, T::Vec4, None));
         attributes.insert(Valid(json::mesh::Semantic::Colors(0)), a);
     }
-    let joints = m.influences.iter().flat_map(|i| i.joints());
-    let joint_bytes: Vec<u8> =
-        if wide_joints { joints.flat_map(|j| j.to_le_bytes()).collect() } else { joints.map(|j| j as u8).collect() };
-    let j_view = bin.view(root, joint_bytes, Some(Target::ArrayBuffer), None);
+    let j_view = if wide_joints {
+        bin.each(root, &m.influences, 8, array, |i, out| {
+            for (out, j) in out.chunks_exact_mut(2).zip(i.joints()) {
+                out.copy_from_slice(&j.to_le_bytes());
+            }
+        })
+    } else {
+        bin.each(root, &m.influences, 4, array, |i, out| {
+            for (out, j) in out.iter_mut().zip(i.joints()) {
+                *out = j as u8;
+            }
+        })
+    };
     let j_acc =
         root.push(accessor(j_view, m.influences.len(), if wide_joints { C::U16 } else { C::U8 }, T::Vec4, None));
     attributes.insert(Valid(json::mesh::Semantic::Joints(0)), j_acc);
-    let w_view = bin.floats(root, m.influences.iter().flat_map(|i| i.weights()), Some(Target::ArrayBuffer));
+    let w_view = bin.each(root, &m.influences, 16, array, |i, out| put_floats(out, &i.weights()));
     let w_acc = root.push(accessor(w_view, m.influences.len(), C::F32, T::Vec4, None));
     attributes.insert(Valid(json::mesh::Semantic::Weights(0)), w_acc);
-    let indices: Vec<u8> = m.triangles.iter().flatten().flat_map(|i| i.to_le_bytes()).collect();
-    let i_view = bin.view(root, indices, Some(Target::ElementArrayBuffer), None);
+    let i_view = bin.each(root, &m.triangles, 12, Some(Target::ElementArrayBuffer), |t, out| {
+        for (out, i) in out.chunks_exact_mut(4).zip(t) {
+            out.copy_from_slice(&i.to_le_bytes());
+        }
+    });
     let i_acc = root.push(accessor(i_view, m.triangles.len() * 3, C::U32, T::Scalar, None));
     let material = Some(push_material(root, bin, m));
     root.push(json::Mesh {
