@@ -98,11 +98,11 @@ fn main() {
         let g = &done.report.garments[0];
         println!(
             "dressed in {} ({} garment vertices): {dressed_ms:.1} ms, tobj loading both {both_ms:.1} ms: {:.2} x tobj \
-             (target <= 3); the dress stage {:.1} ms",
+             (target <= 3); the garments dressed beside the body's mesh prepared {:.1} ms",
             garment.display(),
             g.vertices,
             dressed_ms / both_ms,
-            done.timings_ms.iter().find(|(s, _)| s == "dress").map_or(0.0, |t| t.1)
+            done.timings_ms.iter().find(|(s, _)| s == "prepare meshes").map_or(0.0, |t| t.1)
         );
     }
     let _ = std::fs::remove_dir_all(&tmp);

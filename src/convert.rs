@@ -136,7 +136,7 @@ const DRESS_POSES: usize = 17;
 /// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
 /// feet and the key reduction run only when asked for).
 pub fn stage_count(options: &Options) -> u64 {
-    11 + u64::from(options.fps.is_some())
+    10 + u64::from(options.fps.is_some())
         + u64::from(options.max_error_mm.is_some())
         + u64::from(options.feet == Feet::Lock)
 }
@@ -223,15 +223,23 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let in_body = |t: &&[u32; 3]| t.iter().all(|&v| body.parts[v as usize].is_some());
     let body_surface: Option<Vec<[u32; 3]>> =
         (!mesh.triangles.iter().all(|t| in_body(&t))).then(|| mesh.triangles.iter().filter(in_body).copied().collect());
-    let (garment_meshes, mut garment_reports) = stages.run("dress", || {
-        let triangles = body_surface.as_deref().unwrap_or(&mesh.triangles);
-        let surface = skin::garment::BodySurface { positions: &scene, triangles, influences: &weights.influences };
-        let poses = if garments.is_empty() { Vec::new() } else { expected.skinning_at(DRESS_POSES) };
-        dress::dress(&garments, &body.frame, &surface, body.stature_m, &poses, &mut warnings)
+    // The body's mesh is prepared beside the garments' dressing, which leaves a thread idle
+    // part of the time.
+    let (((garment_meshes, mut garment_reports), dress_warnings), body_mesh) = stages.run("prepare meshes", || {
+        rayon::join(
+            || {
+                let triangles = body_surface.as_deref().unwrap_or(&mesh.triangles);
+                let surface =
+                    skin::garment::BodySurface { positions: &scene, triangles, influences: &weights.influences };
+                let poses = if garments.is_empty() { Vec::new() } else { expected.skinning_at(DRESS_POSES) };
+                let mut warnings = Vec::new();
+                let dressed = dress::dress(&garments, &body.frame, &surface, body.stature_m, &poses, &mut warnings);
+                (dressed, warnings)
+            },
+            || export::mesh::prepare(body_name, &mesh, &body.frame, &scene, &weights.influences, texture),
+        )
     });
-    let body_mesh = stages.run("prepare mesh", || {
-        export::mesh::prepare(body_name, &mesh, &body.frame, &scene, &weights.influences, texture)
-    });
+    warnings.extend(dress_warnings);
     let meshes: Vec<_> = std::iter::once(body_mesh).chain(garment_meshes).collect();
     let joints = export::joint_nodes(&bvh, &fit);
     let (clip, mut motion_report) = reduce_keys(options, &mut stages, full, &joints, &meshes, &bvh);
