@@ -57,11 +57,7 @@ struct Wide {
 }
 
 /// A node with no children yet.
-const EMPTY_NODE: Wide = Wide {
-    lo: [Vec4::INFINITY; 3],
-    hi: [Vec4::NEG_INFINITY; 3],
-    children: [NO_CHILD; 4],
-};
+const EMPTY_NODE: Wide = Wide { lo: [Vec4::INFINITY; 3], hi: [Vec4::NEG_INFINITY; 3], children: [NO_CHILD; 4] };
 
 impl Wide {
     /// Puts `child`, whose box is from `lo` to `hi`, in slot `slot`.
@@ -218,10 +214,8 @@ fn build(codes: &[u64], offset: u32, corners: &[[Vec3; 3]]) -> (Vec<Wide>, Child
         return (nodes, root, bounds);
     }
     let (runs, count) = runs(codes);
-    let subtrees: Vec<_> = runs[..count]
-        .par_iter()
-        .map(|r| build(&codes[r.clone()], offset + r.start as u32, corners))
-        .collect();
+    let subtrees: Vec<_> =
+        runs[..count].par_iter().map(|r| build(&codes[r.clone()], offset + r.start as u32, corners)).collect();
     let mut nodes = vec![EMPTY_NODE];
     let mut root = EMPTY_NODE;
     for (slot, (sub, child, [lo, hi])) in subtrees.into_iter().enumerate() {
