@@ -22,13 +22,43 @@ use crate::error::{Error, Result};
 /// [`Error::Io`] when the file cannot be read, [`Error::Obj`] when `tobj` rejects it,
 /// [`Error::Mesh`] when it parses but holds no usable triangles or non-finite positions.
 pub fn read(path: &Path) -> Result<BodyMesh> {
+    read_split_from(path, SPLIT_BYTES)
+}
+
+/// Files at least this large are parsed in two passes side by side (16 MiB: a scan of some
+/// 200k vertices).
+const SPLIT_BYTES: u64 = 16 << 20;
+
+/// The share of a large file's element lines (from its first face to its end, by bytes) that
+/// the first of the two passes takes: that pass also waits for the one that reads the `v`
+/// lines in order, so it takes fewer faces.
+const FIRST_PASS_SHARE: u64 = 4;
+
+/// [`read`], splitting files of `split_bytes` or more.
+fn read_split_from(path: &Path, split_bytes: u64) -> Result<BodyMesh> {
     let io = |source| Error::Io { path: path.into(), source };
-    let open = || std::fs::File::open(path).map(|f| std::io::BufReader::with_capacity(1 << 16, f)).map_err(io);
-    // tobj's parse and the pass for the file's own `v` order read the file side by side.
-    // The chunker reads in blocks of its own.
-    let first = std::fs::File::open(path).map_err(io)?;
-    let second = open()?;
-    let (loaded, v_order) = rayon::join(move || load(first, path), move || v_lines(second));
+    let open = || std::fs::File::open(path).map_err(io);
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    let split = if size >= split_bytes { first_face(open()?).map_err(io)? } else { None };
+    // tobj's parse and the pass for the file's own `v` order read the file side by side. A
+    // large file's faces are parsed in two passes, each given every other line and its share
+    // of the faces: tobj's parse is mostly the faces'. Each reader reads in blocks of its own.
+    let (loaded, v_order) = match split {
+        None => {
+            let (first, second) = (open()?, std::io::BufReader::with_capacity(1 << 16, open()?));
+            rayon::join(move || load(first, path, Elements::All), move || v_lines(second))
+        }
+        Some(first_face) => {
+            let at = first_face + (size - first_face) / FIRST_PASS_SHARE;
+            let (first, second, third) = (open()?, open()?, std::io::BufReader::with_capacity(1 << 16, open()?));
+            // The first pass and the `v` lines on one thread, the second on another.
+            let ((before, v_order), from) = rayon::join(
+                move || rayon::join(move || load(first, path, Elements::Before(at)), move || v_lines(third)),
+                move || load(second, path, Elements::From(at)),
+            );
+            (joined(before, from, path), v_order)
+        }
+    };
     let (models, materials, warnings) = match loaded {
         Ok(ok) => ok,
         Err(source) => {
@@ -39,12 +69,71 @@ pub fn read(path: &Path) -> Result<BodyMesh> {
     assemble(models, materials, warnings, v_order.map_err(io)?, path)
 }
 
+/// The two passes' models, the first's before the second's, with the first's materials and
+/// warnings (the second reads the same libraries); of two errors, the one at the earlier
+/// line of the file at `path`.
+fn joined(
+    before: std::result::Result<Loaded, tobj::LoadError>,
+    from: std::result::Result<Loaded, tobj::LoadError>,
+    path: &Path,
+) -> std::result::Result<Loaded, tobj::LoadError> {
+    match (before, from) {
+        (Ok((mut models, materials, warnings)), Ok((mut more, _, _))) => {
+            // `tobj` ends every pass with a model of the faces since the last group line,
+            // none or not: the file's last one is the first pass's if it has faces (then the
+            // second's ends with none), else the second's.
+            let empty = |m: Option<&tobj::Model>| m.is_some_and(|m| m.mesh.indices.is_empty());
+            if empty(models.last()) {
+                models.pop();
+            } else if empty(more.last()) {
+                more.pop();
+            }
+            models.extend(more);
+            Ok((models, materials, warnings))
+        }
+        (Err(e), Ok(_)) | (Ok(_), Err(e)) => Err(e),
+        (Err(a), Err(b)) => {
+            let bytes = std::fs::read(path).unwrap_or_default();
+            let line = |e: tobj::LoadError| locate(&bytes, e).unwrap_or(usize::MAX);
+            Err(if line(b) < line(a) { b } else { a })
+        }
+    }
+}
+
+/// The byte offset of the file's first line that starts with `f `, if any: where its faces
+/// begin (the split of a large file is only as even as this guess).
+fn first_face(mut file: impl std::io::Read) -> std::io::Result<Option<u64>> {
+    const LINE: &[u8] = b"\nf ";
+    let finder = memchr::memmem::Finder::new(LINE);
+    let mut block = vec![0u8; BLOCK];
+    // The end of the bytes before, so that a line start across two reads is seen; the file
+    // offset of the block's first byte.
+    let (mut carried, mut start) = (0usize, 0u64);
+    loop {
+        let n = match file.read(block.get_mut(carried..).unwrap_or_default()) {
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if n == 0 {
+            return Ok(None);
+        }
+        let filled = carried + n;
+        if let Some(i) = finder.find(block.get(..filled).unwrap_or_default()) {
+            return Ok(Some(start + i as u64 + 1));
+        }
+        let keep = filled.min(LINE.len() - 1);
+        block.copy_within(filled - keep..filled, 0);
+        (carried, start) = (keep, start + (filled - keep) as u64);
+    }
+}
+
 /// Parses OBJ bytes; `path` names the file in errors and anchors `mtllib` and textures.
 ///
 /// # Errors
 /// As [`read`].
 pub fn parse(bytes: &[u8], path: &Path) -> Result<BodyMesh> {
-    let (models, materials, warnings) = load(Cursor::new(bytes), path).map_err(|source| Error::Obj {
+    let (models, materials, warnings) = load(Cursor::new(bytes), path, Elements::All).map_err(|source| Error::Obj {
         path: path.into(),
         line: locate(bytes, source),
         source,
@@ -58,10 +147,20 @@ type Loaded = (Vec<tobj::Model>, std::result::Result<Vec<tobj::Material>, tobj::
 /// The largest material library read, bytes (16 MiB: real ones are a few kilobytes).
 const MAX_MTL_BYTES: u64 = 16 << 20;
 
-fn load(reader: impl std::io::Read, path: &Path) -> std::result::Result<Loaded, tobj::LoadError> {
+fn load(reader: impl std::io::Read, path: &Path, elements: Elements) -> std::result::Result<Loaded, tobj::LoadError> {
+    load_in_pieces(reader, path, elements, FACES_PER_CHUNK)
+}
+
+/// [`load`], with a group line every `faces_per_chunk` faces.
+fn load_in_pieces(
+    reader: impl std::io::Read,
+    path: &Path,
+    elements: Elements,
+    faces_per_chunk: usize,
+) -> std::result::Result<Loaded, tobj::LoadError> {
     let folder = ScanFolder::of(path);
     let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let mut chunked = Chunker::new(reader, FACES_PER_CHUNK);
+    let mut chunked = Chunker::new(reader, faces_per_chunk, elements);
     let warnings = std::cell::RefCell::new(Vec::new());
     let (models, materials) =
         tobj::load_obj_buf(&mut chunked, &options, |mtl| load_mtl(&folder, path, mtl, &warnings))?;
@@ -112,18 +211,51 @@ const GUESSED_RUN: usize = 4096;
 /// Marks a group name that [`Chunker`] made: the rest is the file's own group name.
 const CHUNK_MARK: char = '\u{1}';
 
+/// Which of the file's element lines (`f` and `l`) a pass gives `tobj`; it gives every other
+/// line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Elements {
+    /// All of them.
+    All,
+    /// Those that start before this byte of the file.
+    Before(u64),
+    /// Those that start at or after it. The first one given, if its piece began before, is
+    /// preceded by a marked group line, so that what it starts continues its group.
+    From(u64),
+}
+
+impl Elements {
+    fn keeps(self, at: u64) -> bool {
+        match self {
+            Elements::All => true,
+            Elements::Before(split) => at < split,
+            Elements::From(split) => at >= split,
+        }
+    }
+}
+
 /// Feeds `tobj` an OBJ with a `g` line repeating the current group's name (marked) after
 /// every [`FACES_PER_CHUNK`] faces. `tobj` keeps a whole group's faces in a wide form until
 /// the group ends (about 72 bytes a triangle); cut into pieces, a large single-group scan
 /// needs a fraction of that. [`assemble`] joins the pieces back into their group.
 ///
 /// The file is read in blocks and its lines found with `memchr`; the bytes pass through in
-/// runs between the inserted lines, and `tobj` reads them where they lie (`BufRead`).
+/// runs between the inserted lines, and `tobj` reads them where they lie (`BufRead`). Two
+/// passes over one file, each given its part of the element lines ([`Elements`]), cut their
+/// pieces at the same lines, as they count every face: the first pass's models followed by
+/// the second's are one pass's, a piece the split falls in being two of its group.
 struct Chunker<R> {
     inner: R,
     faces_per_chunk: usize,
     faces: usize,
     group: String,
+    elements: Elements,
+    /// The file's bytes passed on (or left out) so far.
+    passed: u64,
+    /// Whether an element line of the current piece was left out.
+    left_out: bool,
+    /// Whether an element line was given since one was left out.
+    given: bool,
     /// Bytes read from `inner` and not yet passed on: the start of a line not yet complete.
     window: Vec<u8>,
     /// Bytes ready for `tobj`, from `at`.
@@ -136,12 +268,16 @@ struct Chunker<R> {
 const BLOCK: usize = 1 << 18;
 
 impl<R: std::io::Read> Chunker<R> {
-    fn new(inner: R, faces_per_chunk: usize) -> Self {
+    fn new(inner: R, faces_per_chunk: usize, elements: Elements) -> Self {
         Chunker {
             inner,
             faces_per_chunk,
             faces: 0,
             group: String::new(),
+            elements,
+            passed: 0,
+            left_out: false,
+            given: false,
             window: Vec::with_capacity(2 * BLOCK),
             out: Vec::with_capacity(2 * BLOCK),
             at: 0,
@@ -188,21 +324,45 @@ impl<R: std::io::Read> Chunker<R> {
             let line_end =
                 memchr::memchr(b'\n', span(line_start, lines.len())).map_or(lines.len(), |i| line_start + i + 1);
             let trimmed = span(line_start, line_end).trim_ascii_start();
-            if trimmed.starts_with(b"f ") || trimmed.starts_with(b"f\t") {
+            let word = |w: &[u8]| trimmed.starts_with(w) && matches!(trimmed.get(w.len()), Some(b' ' | b'\t'));
+            if word(b"f") {
                 self.faces += 1;
                 if self.faces > self.faces_per_chunk {
                     self.faces = 1;
-                    self.out.extend_from_slice(span(run_start, line_start));
+                    self.left_out = false;
+                    self.cut(span(run_start, line_start));
                     run_start = line_start;
-                    self.out.extend_from_slice(format!("g {CHUNK_MARK}{}\n", self.group).as_bytes());
                 }
             } else if let Some(name) = trimmed.strip_prefix(b"o ").or_else(|| trimmed.strip_prefix(b"g ")) {
                 self.group = String::from_utf8_lossy(name).trim().to_owned();
                 self.faces = 0;
+                self.left_out = false;
+            }
+            if word(b"f") || word(b"l") {
+                if !self.elements.keeps(self.passed + line_start as u64) {
+                    // Left out: the run so far passes on, the line does not.
+                    self.out.extend_from_slice(span(run_start, line_start));
+                    run_start = line_end;
+                    self.left_out = true;
+                } else if !self.given {
+                    self.given = true;
+                    if self.left_out {
+                        // The first given continues a piece the other pass began.
+                        self.cut(span(run_start, line_start));
+                        run_start = line_start;
+                    }
+                }
             }
             line_start = line_end;
         }
         self.out.extend_from_slice(span(run_start, lines.len()));
+        self.passed += lines.len() as u64;
+    }
+
+    /// Passes `run` on, then a group line that continues the current group.
+    fn cut(&mut self, run: &[u8]) {
+        self.out.extend_from_slice(run);
+        self.out.extend_from_slice(format!("g {CHUNK_MARK}{}\n", self.group).as_bytes());
     }
 }
 
@@ -559,6 +719,78 @@ mod tests {
         assert_eq!(mesh.triangles[2], [6, 2, 0]);
     }
 
+    /// A mesh's positions, each triangle's corners' positions and its groups (name, first
+    /// triangle, count).
+    type Parsed = (Vec<Vec3>, Vec<[Vec3; 3]>, Vec<(String, usize, usize)>);
+
+    /// The mesh of `obj` read in pieces of two faces, in one pass or (`Some(at)`) in two
+    /// split at byte `at`.
+    fn read_in_pieces(obj: &[u8], at: Option<u64>) -> Parsed {
+        let path = Path::new("pieces.obj");
+        let pass = |elements| load_in_pieces(Cursor::new(obj), path, elements, 2);
+        let loaded = match at {
+            None => pass(Elements::All),
+            Some(at) => joined(pass(Elements::Before(at)), pass(Elements::From(at)), path),
+        };
+        let (models, materials, warnings) = loaded.unwrap_or_else(|e| panic!("{e}"));
+        let v_order = v_lines(obj).unwrap_or_else(|e| panic!("{e}"));
+        let mesh = assemble(models, materials, warnings, v_order, path).unwrap_or_else(|e| panic!("{e}"));
+        let corners = mesh.triangles.iter().map(|t| t.map(|v| mesh.positions[v as usize])).collect();
+        let groups = mesh.groups.iter().map(|g| (g.name.clone(), g.first_triangle, g.triangle_count)).collect();
+        (mesh.positions, corners, groups)
+    }
+
+    #[test]
+    fn two_passes_split_anywhere_read_what_one_pass_reads() {
+        // Faces before and after groups, a line element, relative indices, vertices between
+        // faces: split at every byte, in a piece, between pieces and at a group's start.
+        let obj = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf -1 -2 -3\n\
+                    g legs\nv 2 0 0\nv 2 1 0\nf 2 5 4\nf 5 6 4\nl 1 5\nf 1 2 6\n  f 3 4 5\n\
+                    o arm\nv 3 0 0\nf 5 7 6\nf 7 6 4\ng legs\nf 1 3 7\n";
+        let one = read_in_pieces(obj, None);
+        assert_eq!(one.2.len(), 4, "{:?}", one.2);
+        for at in 0..=obj.len() as u64 {
+            assert_eq!(read_in_pieces(obj, Some(at)), one, "split at byte {at}");
+        }
+    }
+
+    #[test]
+    fn a_file_read_in_two_passes_is_the_file_read_in_one_and_fails_at_the_same_line() {
+        let dir = std::env::temp_dir().join(format!("bvh2gltf-obj-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let (good, bad) = (dir.join("good.obj"), dir.join("bad.obj"));
+        let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\ng body\n");
+        for k in 0..200 {
+            obj.push_str(&format!("v {k} 1 1\nf 1 2 {}\n", k + 4));
+        }
+        std::fs::write(&good, &obj).unwrap_or_else(|e| panic!("{e}"));
+        // A face naming a vertex past the last, near the end: in the second pass.
+        std::fs::write(&bad, format!("{obj}f 1 2 999\nf 1 2 3\n")).unwrap_or_else(|e| panic!("{e}"));
+        let (one, two) = (read_split_from(&good, u64::MAX), read_split_from(&good, 0));
+        let (one, two) = (one.unwrap_or_else(|e| panic!("{e}")), two.unwrap_or_else(|e| panic!("{e}")));
+        assert_eq!(one.triangles.len(), 200);
+        assert_eq!((&one.positions, &one.triangles), (&two.positions, &two.triangles));
+        assert_eq!(one.groups.len(), two.groups.len());
+        let line = |e: Error| match e {
+            Error::Obj { line, .. } => line,
+            other => panic!("{other}"),
+        };
+        let fails = |split| read_split_from(&bad, split).err().map(line);
+        assert_eq!(fails(u64::MAX), Some(Some(405)));
+        assert_eq!(fails(0), Some(Some(405)));
+        std::fs::remove_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    }
+
+    #[test]
+    fn the_first_face_is_found_wherever_reads_end() {
+        let obj = b"# a scan\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1 2 3\n";
+        for step in [1, 2, 5, 64] {
+            let found = first_face(Trickle { bytes: obj, step }).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(found, Some(40), "reads of {step} bytes");
+        }
+        assert_eq!(first_face(&b"v 0 0 0\n"[..]).unwrap_or_else(|e| panic!("{e}")), None);
+    }
+
     #[test]
     fn the_chunker_adds_a_group_line_every_few_faces_wherever_reads_end() {
         let obj =
@@ -570,7 +802,7 @@ mod tests {
         );
         for step in [1, 2, 3, 7, 64, 1 << 20] {
             let mut got = String::new();
-            Chunker::new(Trickle { bytes: obj.as_bytes(), step }, 2)
+            Chunker::new(Trickle { bytes: obj.as_bytes(), step }, 2, Elements::All)
                 .read_to_string(&mut got)
                 .unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(got, want, "reads of {step} bytes");
