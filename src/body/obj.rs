@@ -45,12 +45,12 @@ fn read_split_from(path: &Path, split_bytes: u64) -> Result<BodyMesh> {
     // of the faces: tobj's parse is mostly the faces'. Each reader reads in blocks of its own.
     let (loaded, v_order) = match split {
         None => {
-            let (first, second) = (open()?, std::io::BufReader::with_capacity(1 << 16, open()?));
+            let (first, second) = (open()?, open()?);
             rayon::join(move || load(first, path, Elements::All), move || v_lines(second))
         }
         Some(first_face) => {
             let at = first_face + (size - first_face) / FIRST_PASS_SHARE;
-            let (first, second, third) = (open()?, open()?, std::io::BufReader::with_capacity(1 << 16, open()?));
+            let (first, second, third) = (open()?, open()?, open()?);
             // The first pass and the `v` lines on one thread, the second on another.
             let ((before, v_order), from) = rayon::join(
                 move || rayon::join(move || load(first, path, Elements::Before(at)), move || v_lines(third)),
@@ -564,43 +564,71 @@ struct VLines {
 }
 
 /// Reads the file's `v` lines, streamed, sorts them for [`assemble`]'s search and welds
-/// them (done here, beside `tobj`'s parse, which takes longer).
-fn v_lines(mut reader: impl std::io::BufRead) -> std::io::Result<VLines> {
+/// them (done here, beside `tobj`'s parse, which takes longer). The file is read in blocks
+/// and its lines found with `memchr`; only those that may be `v` or `mtllib` lines are looked
+/// at further.
+fn v_lines(mut reader: impl std::io::Read) -> std::io::Result<VLines> {
     let mut positions = Vec::new();
     let mut has_mtllib = false;
-    let mut line = Vec::new();
+    let mut block: Vec<u8> = Vec::new();
+    // The bytes of a line not yet complete, at the block's start.
+    let mut pending = 0;
     loop {
-        line.clear();
-        if reader.read_until(b'\n', &mut line)? == 0 {
-            let mut sorted: Vec<([u32; 3], u32)> =
-                positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
-            sorted.sort_unstable();
-            let mut weld = vec![0u32; positions.len()];
-            let mut alone = vec![false; positions.len()];
-            for run in sorted.chunk_by(|a, b| a.0 == b.0) {
-                for &(_, line) in run {
-                    if let (Some(w), Some(first)) = (weld.get_mut(line as usize), run.first()) {
-                        *w = first.1;
-                    }
-                    if let Some(a) = alone.get_mut(line as usize) {
-                        *a = run.len() == 1;
-                    }
-                }
-            }
-            return Ok(VLines { positions, sorted, weld, alone, has_mtllib });
+        block.resize(pending + BLOCK, 0);
+        let n = match reader.read(block.get_mut(pending..).unwrap_or_default()) {
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        let end = pending + n;
+        let filled = block.get(..end).unwrap_or_default();
+        let complete = if n == 0 { end } else { memchr::memrchr(b'\n', filled).map_or(0, |i| i + 1) };
+        for line in filled.get(..complete).unwrap_or_default().split(|b| *b == b'\n') {
+            v_line(line, &mut positions, &mut has_mtllib);
         }
-        let Ok(text) = std::str::from_utf8(&line) else { continue };
-        let trimmed = text.trim_start();
-        if let Some(rest) = trimmed.strip_prefix("v ") {
-            // As tobj reads them, non-finite values included (the sanity check names them).
-            let mut it =
-                rest.split_whitespace().map(|w| crate::bvh::parse::number(w).or_else(|| w.parse::<f32>().ok()));
-            if let (Some(Some(x)), Some(Some(y)), Some(Some(z))) = (it.next(), it.next(), it.next()) {
-                positions.push(Vec3::new(x, y, z));
-            }
-        } else if trimmed.starts_with("mtllib") {
-            has_mtllib = true;
+        if n == 0 {
+            break;
         }
+        block.copy_within(complete..end, 0);
+        pending = end - complete;
+    }
+    let mut sorted: Vec<([u32; 3], u32)> = positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
+    sorted.par_sort_unstable();
+    let mut weld = vec![0u32; positions.len()];
+    let mut alone = vec![false; positions.len()];
+    for run in sorted.chunk_by(|a, b| a.0 == b.0) {
+        for &(_, line) in run {
+            if let (Some(w), Some(first)) = (weld.get_mut(line as usize), run.first()) {
+                *w = first.1;
+            }
+            if let Some(a) = alone.get_mut(line as usize) {
+                *a = run.len() == 1;
+            }
+        }
+    }
+    Ok(VLines { positions, sorted, weld, alone, has_mtllib })
+}
+
+/// Adds a `v` line's position to `positions` and notes an `mtllib` line; others (and lines
+/// that are not UTF-8) are passed over.
+fn v_line(line: &[u8], positions: &mut Vec<Vec3>, has_mtllib: &mut bool) {
+    // Most lines are faces: passed over on their first byte past ASCII white space (what
+    // `trim_start` passes over in ASCII).
+    match line.iter().find(|b| !matches!(b, b' ' | b'\t' | b'\r' | b'\x0b' | b'\x0c')) {
+        Some(b'v' | b'm') => {}
+        Some(b) if b.is_ascii() => return,
+        _ => {}
+    }
+    let Ok(text) = std::str::from_utf8(line) else { return };
+    let trimmed = text.trim_start();
+    if let Some(rest) = trimmed.strip_prefix("v ") {
+        // As tobj reads them, non-finite values included (the sanity check names them).
+        let mut it = rest.split_whitespace().map(|w| crate::bvh::parse::number(w).or_else(|| w.parse::<f32>().ok()));
+        if let (Some(Some(x)), Some(Some(y)), Some(Some(z))) = (it.next(), it.next(), it.next()) {
+            positions.push(Vec3::new(x, y, z));
+        }
+    } else if trimmed.starts_with("mtllib") {
+        *has_mtllib = true;
     }
 }
 
