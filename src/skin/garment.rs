@@ -14,6 +14,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::Influences;
+use crate::bins::Bins;
 pub use crate::closest::Closest;
 use crate::closest::{bounds, TriangleTree};
 
@@ -26,6 +27,9 @@ pub const MATCH_DISTANCE: f32 = 0.04;
 pub const MATCH_NORMAL_COS: f32 = 0.5;
 /// Rounds of relaxation over the filled vertices.
 pub const FILL_ROUNDS: usize = 200;
+
+/// Fewer filled vertices than this are relaxed on one thread.
+const FEW_FREE: usize = 4096;
 
 /// The body's surface as the garment takes its weights from it, scene space.
 pub struct BodySurface<'a> {
@@ -64,11 +68,20 @@ pub fn influences_at(body: &BodySurface<'_>, closest: &Closest) -> Influences {
 
 /// The weighted sum of several vertices' influences, the four largest kept.
 pub fn blend(parts: impl IntoIterator<Item = (Influences, f32)>) -> Influences {
-    let mut pairs: Vec<(u16, f32)> = Vec::with_capacity(16);
+    // Each thread's list of (joint, weight) pairs, cleared and used again rather than
+    // allocated per blend: a garment's smoothing blends every vertex.
+    // (Taken out while in use: a blend within `parts` would start a list of its own.)
+    thread_local! {
+        static PAIRS: std::cell::Cell<Vec<(u16, f32)>> = const { std::cell::Cell::new(Vec::new()) };
+    }
+    let mut pairs = PAIRS.take();
+    pairs.clear();
     for (inf, w) in parts {
         inf.add_to(&mut pairs, w);
     }
-    Influences::top_four(pairs)
+    let blended = Influences::top_four(pairs.iter().copied());
+    PAIRS.set(pairs);
+    blended
 }
 
 /// Area-weighted vertex normals of a triangle mesh.
@@ -158,9 +171,13 @@ fn fill(
     if free.is_empty() {
         return;
     }
+    // A few free vertices are relaxed on one thread: a round of them costs less than
+    // sharing it out.
+    let min_len = if free.len() < FEW_FREE { free.len() } else { 1 };
     for _ in 0..FILL_ROUNDS {
         let next: Vec<Influences> = free
             .par_iter()
+            .with_min_len(min_len)
             .map(|&v| {
                 let ns = &neighbours[v];
                 if ns.is_empty() {
@@ -178,19 +195,26 @@ fn fill(
 
 /// Each vertex's neighbours along triangle edges, sorted and distinct.
 pub fn neighbours(count: usize, triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
-    let mut out = vec![Vec::new(); count];
-    for t in triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            out[a as usize].push(b);
-            out[b as usize].push(a);
+    // Counted out first (`Bins`), then each vertex's list sorted on all threads: no list
+    // grows by doubling.
+    let ends = Bins::new(count, |f| {
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                f(b, a as usize);
+                f(a, b as usize);
+            }
         }
-    }
-    for n in &mut out {
-        n.sort_unstable();
-        n.dedup();
-    }
-    out
+    });
+    (0..count)
+        .into_par_iter()
+        .map(|v| {
+            let mut n = ends.cell(v).to_vec();
+            n.sort_unstable();
+            n.dedup();
+            n
+        })
+        .collect()
 }
 
 #[cfg(test)]
