@@ -141,8 +141,8 @@ impl<'a> TriangleTree<'a> {
         let mut best: Option<Closest> = None;
         let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
         // Each wide node takes the place of at least one level of the binary tree, which is
-        // less than 63 + 32 deep (its nodes split the codes' 63 bits one at a time, then runs
-        // of equal codes in halves), and leaves at most three children a level waiting.
+        // at most 64 deep (its nodes split the keys' 64 bits one at a time: no two keys are
+        // alike), and leaves at most three children a level waiting.
         let mut stack = [(NO_CHILD, 0.0f32); 4 * 96];
         let mut depth = 0;
         if self.root.count > 0 || !self.wide.is_empty() {
@@ -276,12 +276,16 @@ fn split(codes: &[u64]) -> usize {
     codes.partition_point(|c| c >> bit < prefix)
 }
 
-/// The Morton codes of `items`' centres (21 bits an axis over the centres' box), sorted,
-/// and the items' triangles in the same order (ties by triangle number).
+/// The items' keys, sorted, and their triangles in the same order. A key is the Morton code
+/// of the item's centre over the centres' box, as many bits an axis as fit beside the item's
+/// place in `items` below it (14 for two million items): the places break ties in triangle
+/// order, and plain numbers sort faster than pairs.
 fn morton_order(items: &[(Vec3, u32)]) -> (Vec<u64>, Vec<u32>) {
+    let place_bits = usize::BITS - items.len().saturating_sub(1).leading_zeros();
+    let axis_bits = ((u64::BITS - place_bits) / 3).min(21);
     let (lo, hi) = bounds(items.iter().map(|(c, _)| *c));
-    let scale = Vec3::splat(((1u32 << 21) - 1) as f32) / (hi - lo).max(Vec3::splat(1e-12));
-    // A coordinate's 21 bits, two zeros after each.
+    let scale = Vec3::splat(((1u32 << axis_bits) - 1) as f32) / (hi - lo).max(Vec3::splat(1e-12));
+    // A coordinate's (up to) 21 bits, two zeros after each.
     let spread = |v: u32| {
         let mut x = u64::from(v) & 0x1f_ffff;
         x = (x | x << 32) & 0x001f_0000_0000_ffff;
@@ -291,15 +295,18 @@ fn morton_order(items: &[(Vec3, u32)]) -> (Vec<u64>, Vec<u32>) {
         x = (x | x << 2) & 0x1249_2492_4924_9249;
         x
     };
-    let mut keyed: Vec<(u64, u32)> = items
+    let mut keys: Vec<u64> = items
         .par_iter()
-        .map(|&(c, t)| {
+        .enumerate()
+        .map(|(k, &(c, _))| {
             let q = ((c - lo) * scale).as_uvec3();
-            (spread(q.x) | spread(q.y) << 1 | spread(q.z) << 2, t)
+            (spread(q.x) | spread(q.y) << 1 | spread(q.z) << 2) << place_bits | k as u64
         })
         .collect();
-    keyed.par_sort_unstable();
-    keyed.into_par_iter().unzip()
+    keys.par_sort_unstable();
+    let place = (1u64 << place_bits) - 1;
+    let order = keys.par_iter().map(|&key| items[(key & place) as usize].1).collect();
+    (keys, order)
 }
 
 /// The box of `points`: its lowest and highest corner (infinite and inverted for none).
