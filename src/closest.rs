@@ -81,7 +81,7 @@ impl Wide {
 pub struct TriangleTree<'a> {
     positions: &'a [Vec3],
     triangles: &'a [[u32; 3]],
-    /// The tree as built (binary), collapsed four-wide for the search.
+    /// The nodes, each before its children.
     wide: Vec<Wide>,
     /// The whole tree: the first wide node, or one leaf (or nothing, `count` 0 and no wide
     /// node).
