@@ -55,6 +55,18 @@ pub struct Options {
     pub max_error_mm: Option<f32>,
     /// Whether planted feet are held in place.
     pub feet: Feet,
+    /// Whether the legs are kept from passing through each other.
+    pub legs: Legs,
+}
+
+/// What happens where the legs would pass through each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legs {
+    /// Turned out at the hips just enough to stay apart (`motion::apart`).
+    #[default]
+    Apart,
+    /// As the motion has them.
+    Free,
 }
 
 /// What happens to the feet where they touch the floor.
@@ -133,10 +145,11 @@ impl Stages<'_> {
 /// kept out of the body (every other one is a frame the check compares by default).
 const DRESS_POSES: usize = 17;
 
-/// How many stages [`convert_with_progress`] reports for `options` (resampling, planted
-/// feet and the key reduction run only when asked for).
+/// How many stages [`convert_with_progress`] reports for `options` (resampling, keeping the
+/// legs apart, planted feet and the key reduction run only when asked for).
 pub fn stage_count(options: &Options) -> u64 {
     10 + u64::from(options.fps.is_some())
+        + u64::from(options.legs == Legs::Apart)
         + u64::from(options.max_error_mm.is_some())
         + u64::from(options.feet == Feet::Lock)
 }
@@ -210,7 +223,8 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     });
     let floor_y = body.skeleton.lowest_y();
     let soles = motion::feet::soles(&bvh, &fit, &scene, &weights.influences);
-    let (edited, feet_report) = edit_motion(options, &mut stages, &bvh, &fit, floor_y, &soles)?;
+    let shapes = || leg_shapes(&bvh, &fit, &body, &scene, &garments);
+    let (edited, feet_report, legs_report) = edit_motion(options, &mut stages, &bvh, &fit, floor_y, &soles, shapes)?;
     let moving = edited.as_ref().unwrap_or(&bvh);
     let expected = Expected::anchored(moving, &bvh, &fit, floor_y);
     let full = stages.run("bake", || crate::bake::bake(moving, &fit));
@@ -244,6 +258,7 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     let joints = export::joint_nodes(&bvh, &fit);
     let (clip, mut motion_report) = reduce_keys(options, &mut stages, full, &joints, &meshes, &bvh);
     motion_report.feet = feet_report;
+    motion_report.legs = legs_report;
     let asset = Asset {
         meshes,
         joints,
@@ -284,9 +299,44 @@ fn run_stages(options: &Options, on_stage: &mut dyn FnMut(&str), wrote: &mut boo
     })
 }
 
-/// The motion as the options edit it before the bake: resampled (`--fps`), then its feet
-/// locked (`--feet lock`); `None` when neither is asked for. Also the feet's report:
-/// contacts and sliding as the motion plays, and after the lock.
+/// Points of a mesh, at most, that shape the legs kept apart.
+const LEG_SHAPE_POINTS: usize = 100_000;
+
+/// The body's own vertices and its garments', scene space: what shapes the legs that
+/// `--legs apart` keeps apart. `None` when the motion's legs cannot be turned.
+fn leg_shapes(
+    bvh: &crate::bvh::Bvh,
+    fit: &fit::Fit,
+    body: &crate::scan::Body,
+    scene: &[Vec3],
+    garments: &[dress::Garment],
+) -> Option<motion::apart::LegShapes> {
+    // At most about [`LEG_SHAPE_POINTS`] of each mesh, evenly taken: a fine scan's spacing is
+    // well below what the shapes need.
+    let step = |n: usize| n.div_ceil(LEG_SHAPE_POINTS).max(1);
+    let own: Vec<Vec3> = scene
+        .iter()
+        .zip(&body.parts)
+        .step_by(step(scene.len()))
+        .filter(|(_, part)| part.is_some())
+        .map(|(p, _)| *p)
+        .collect();
+    let worn: Vec<Vec<Vec3>> = garments
+        .iter()
+        .map(|g| {
+            let positions = &g.mesh.positions;
+            positions.iter().step_by(step(positions.len())).map(|p| body.frame.scene_from_file(*p)).collect()
+        })
+        .collect();
+    let points: Vec<&[Vec3]> = std::iter::once(own.as_slice()).chain(worn.iter().map(Vec::as_slice)).collect();
+    motion::apart::LegShapes::measure(bvh, fit, &points)
+}
+
+/// The motion as the options edit it before the bake: resampled (`--fps`), its legs kept
+/// apart (`--legs apart`, shaped by `shapes`), then its feet locked (`--feet lock`); `None` when
+/// none of them changes it. Also the feet's report (contacts and sliding as the motion plays,
+/// and after the lock) and the legs'.
+#[allow(clippy::too_many_arguments)]
 fn edit_motion(
     options: &Options,
     stages: &mut Stages<'_>,
@@ -294,7 +344,8 @@ fn edit_motion(
     fit: &fit::Fit,
     floor_y: f32,
     soles: &[motion::feet::Sole; 2],
-) -> Result<(Option<crate::bvh::Bvh>, Option<motion::feet::FeetReport>)> {
+    shapes: impl FnOnce() -> Option<motion::apart::LegShapes>,
+) -> Result<(Option<crate::bvh::Bvh>, Option<motion::feet::FeetReport>, Option<motion::apart::LegsReport>)> {
     let resampled = match options.fps {
         Some(fps) => Some(
             stages
@@ -304,6 +355,17 @@ fn edit_motion(
         None => None,
     };
     let moving = resampled.as_ref().unwrap_or(bvh);
+    let (apart, legs_report) = match options.legs {
+        Legs::Apart => stages.run("keep legs apart", || {
+            // No two legs whose joints turn: nothing to keep apart.
+            let Some(shapes) = shapes() else { return (None, None) };
+            let as_read = Expected::anchored(moving, bvh, fit, floor_y);
+            let (apart, report) = motion::apart::apart(&as_read, moving, fit, &shapes);
+            (apart, Some(report))
+        }),
+        Legs::Free => (None, None),
+    };
+    let moving = apart.as_ref().unwrap_or(moving);
     let as_played = Expected::anchored(moving, bvh, fit, floor_y);
     let locked = match options.feet {
         Feet::Lock => Some(
@@ -316,7 +378,7 @@ fn edit_motion(
     let after = locked.as_ref().map(|l| as_played.with_motion(l));
     let report = stages.run("measure feet", || motion::feet::report(&as_played, after.as_ref(), moving, fit, soles));
     drop(after);
-    Ok((locked.or(resampled), report))
+    Ok((locked.or(apart).or(resampled), report, legs_report))
 }
 
 /// The baked clip with its keys reduced (`--max-error-mm`) or as baked, and the motion's

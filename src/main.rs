@@ -44,6 +44,10 @@ struct Cli {
     /// planted (with the soles on y = 0).
     #[arg(long, value_enum, default_value_t = FeetArg::Free)]
     feet: FeetArg,
+    /// Where the legs would pass through each other (a narrow walk on fuller legs): turned
+    /// out at the hips just enough to stay apart, or as the motion has them.
+    #[arg(long, value_enum, default_value_t = LegsArg::Apart)]
+    legs: LegsArg,
     /// Resample the motion to N keys a second (rotations by slerp, translations linearly).
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     fps: Option<f64>,
@@ -94,6 +98,14 @@ enum FeetArg {
     Free,
     /// Planted feet held in place by IK on the legs.
     Lock,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LegsArg {
+    /// Turned out at the hips just enough that the legs, and the garments on them, stay apart.
+    Apart,
+    /// As the motion has them.
+    Free,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -264,6 +276,10 @@ fn convert(cli: Cli) -> bvh2gltf::Result<ExitCode> {
         feet: match cli.feet {
             FeetArg::Free => bvh2gltf::convert::Feet::Free,
             FeetArg::Lock => bvh2gltf::convert::Feet::Lock,
+        },
+        legs: match cli.legs {
+            LegsArg::Apart => bvh2gltf::convert::Legs::Apart,
+            LegsArg::Free => bvh2gltf::convert::Legs::Free,
         },
     };
     // A bar over the stages, naming the current one, on a terminal only.

@@ -317,3 +317,67 @@ fn a_motion_without_frames_is_refused() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The sample dance with both thighs turned 10 degrees in towards each other, so that the
+/// legs cross: by default the legs are turned out just enough to stay apart (the report says
+/// by how much, and the overlap left is none), the knees end up farther apart than with
+/// `--legs free`, which leaves the motion as it is; both files pass the check. The dance as
+/// it is needs no turn.
+#[test]
+fn crossing_legs_are_turned_apart() {
+    let dir = temp_dir("legs");
+    let sample = root().join("samples/dance.bvh");
+    let parsed = bvh2gltf::bvh::read(&sample).unwrap();
+    let z_of = |name: &str| {
+        let joint = parsed.joint(parsed.find(name).unwrap());
+        joint.first_channel + joint.channels.iter().position(|c| c.to_string() == "Zrotation").unwrap()
+    };
+    let (left, right) = (z_of("LeftUpLeg"), z_of("RightUpLeg"));
+    let dance = std::fs::read_to_string(&sample).unwrap();
+    let motion = dance.lines().position(|l| l.starts_with("Frame Time")).unwrap();
+    let text: Vec<String> = dance
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i <= motion {
+                return l.to_owned();
+            }
+            let mut values: Vec<f64> = l.split_whitespace().map(|v| v.parse().unwrap()).collect();
+            values[left] -= 10.0;
+            values[right] += 10.0;
+            values.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" ")
+        })
+        .collect();
+    let crossed = dir.join("crossed.bvh");
+    std::fs::write(&crossed, text.join("\n") + "\n").unwrap();
+    let scan = root().join("samples/mannequin.obj");
+    let (apart, free) = (dir.join("apart.glb"), dir.join("free.glb"));
+    let a = convert(&scan, &crossed, &apart, &[]);
+    let b = convert(&scan, &crossed, &free, &["--legs", "free"]);
+    let legs = &a["motion"]["legs"];
+    println!("crossed legs kept apart: {legs}");
+    let figure = |k: &str| legs[k].as_f64().unwrap();
+    assert!(figure("frames_turned") > 0.0 && figure("overlap_before_mm") > 20.0, "{legs}");
+    assert!(figure("overlap_after_mm") <= 1.0 && figure("max_turn_deg") <= 12.0, "{legs}");
+    assert!(b["motion"]["legs"].is_null(), "{}", b["motion"]["legs"]);
+    assert!(a["check"]["passed"].as_bool().unwrap() && b["check"]["passed"].as_bool().unwrap());
+    // The knees' closest approach over the motion, read back from each file.
+    let closest_knees = |path: &Path| {
+        let model = bvh2gltf::check::read(path).unwrap();
+        let names: Vec<Option<String>> = (0..64).map(|j| model.joint_name(0, j)).collect();
+        let at = |n: &str| names.iter().position(|x| x.as_deref() == Some(n)).unwrap();
+        let (l, r) = (at("LeftLeg"), at("RightLeg"));
+        (0..=40)
+            .map(|k| {
+                let p = model.joint_positions(0, Some(model.duration_secs * k as f32 / 40.0));
+                p[l].distance(p[r])
+            })
+            .fold(f32::INFINITY, f32::min)
+    };
+    let (kept, crossing) = (closest_knees(&apart), closest_knees(&free));
+    println!("knees at their closest: {:.1} cm apart, {:.1} cm as the motion has them", kept * 100.0, crossing * 100.0);
+    assert!(kept > crossing + 0.02, "{kept} against {crossing}");
+    let plain = convert(&scan, &sample, &dir.join("plain.glb"), &[]);
+    assert_eq!(plain["motion"]["legs"]["frames_turned"].as_u64(), Some(0), "{}", plain["motion"]["legs"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

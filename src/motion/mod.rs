@@ -2,6 +2,7 @@
 //! feet, and the reduction of the baked keys. The first two produce a new `Bvh` in the file's
 //! own units and axes, so every later stage reads the edited motion as it would a file.
 
+pub mod apart;
 pub mod euler;
 pub mod feet;
 pub mod reduce;
@@ -30,6 +31,8 @@ pub struct MotionReport {
     pub reduction: Option<ReductionReport>,
     /// The feet: contacts, sliding, the floor, and what `--feet lock` changed.
     pub feet: Option<feet::FeetReport>,
+    /// What `--legs apart` changed.
+    pub legs: Option<apart::LegsReport>,
     /// Keys written per channel.
     pub keys: Vec<ChannelKeys>,
     /// Bytes of animation data written.
@@ -56,6 +59,7 @@ impl MotionReport {
             fps,
             reduction: None,
             feet: None,
+            legs: None,
             keys,
             animation_bytes: animation_bytes(clip),
             full_rate_animation_bytes: animation_bytes(full),

@@ -40,11 +40,11 @@ pub const SOLE_HEIGHT_M: f32 = 0.03;
 
 /// The joints of one leg.
 #[derive(Debug, Clone, Copy)]
-struct Leg {
-    up: JointId,
-    lower: JointId,
-    foot: JointId,
-    toes: Option<JointId>,
+pub(super) struct Leg {
+    pub(super) up: JointId,
+    pub(super) lower: JointId,
+    pub(super) foot: JointId,
+    pub(super) toes: Option<JointId>,
 }
 
 /// One foot's contacts and sliding.
@@ -80,7 +80,7 @@ pub struct FeetReport {
 }
 
 /// The legs of a mapping, left then right.
-fn legs(bvh: &Bvh, fit: &Fit) -> Result<[Leg; 2], Mismatch> {
+pub(super) fn legs(bvh: &Bvh, fit: &Fit) -> Result<[Leg; 2], Mismatch> {
     let get = |role: Role| fit.mapping.get(role).ok_or_else(|| Mismatch::new(format!("a joint for {role:?}"), "none"));
     let leg = |up, lower, foot, toes| -> Result<Leg, Mismatch> {
         let leg = Leg { up: get(up)?, lower: get(lower)?, foot: get(foot)?, toes: fit.mapping.get(toes) };
@@ -138,15 +138,15 @@ pub fn soles(bvh: &Bvh, fit: &Fit, positions: &[Vec3], influences: &[Influences]
 }
 
 /// What the lock needs of the motion as the body plays it, per frame.
-struct Played {
+pub(super) struct Played {
     /// `model_from_joint` translation per joint, scene.
-    positions: Vec<Vec<Vec3>>,
+    pub(super) positions: Vec<Vec<Vec3>>,
     /// Skinning matrices per joint.
     skinning: Vec<Vec<glam::Mat4>>,
 }
 
 impl Played {
-    fn new(expected: &Expected<'_>) -> Played {
+    pub(super) fn new(expected: &Expected<'_>) -> Played {
         let (positions, skinning) = (0..expected.frame_count())
             .into_par_iter()
             .map(|f| {
@@ -275,7 +275,7 @@ fn drop_needed(hip: Vec3, target: Vec3, length: f32) -> f32 {
 
 /// The largest need within `frames` either side, then its mean over the same window: a drop
 /// that covers every need nearby and eases in and out.
-fn smooth_drop(need: &[f32], frames: usize) -> Vec<f32> {
+pub(super) fn smooth_drop(need: &[f32], frames: usize) -> Vec<f32> {
     let n = need.len();
     let window = |f: usize| f.saturating_sub(frames)..(f + frames + 1).min(n);
     let peak: Vec<f32> = (0..n).map(|f| need[window(f)].iter().copied().fold(0.0, f32::max)).collect();
@@ -364,7 +364,13 @@ pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) ->
 /// top of the rotation it inherits, and give each joint with a `holds` entry its world
 /// rotation as it was, turned by that entry (file axes; `world` is the frame's world
 /// transforms before the edit). Every other joint keeps its local rotation.
-fn write_turns(bvh: &Bvh, world: &[Transform], turns: &[Option<Quat>], holds: &[Option<Quat>], frame: &mut [f32]) {
+pub(super) fn write_turns(
+    bvh: &Bvh,
+    world: &[Transform],
+    turns: &[Option<Quat>],
+    holds: &[Option<Quat>],
+    frame: &mut [f32],
+) {
     let mut new_world: Vec<Quat> = Vec::with_capacity(bvh.joints.len());
     for (j, joint) in bvh.joints.iter().enumerate() {
         let parent_old = joint.parent.map_or(Quat::IDENTITY, |p| world[p.index()].rotation);
