@@ -43,6 +43,10 @@ pub const BLEND_SECS: f64 = 0.15;
 /// bone to it is within this angle of the direction to the other leg (its cosine: 30 degrees).
 const MEDIAL_COS: f32 = 0.866;
 
+/// A sphere reaches as far towards the other leg as this share of its slice's points: the
+/// farthest few are a fold or a garment's seam, not the leg.
+const REACH_QUANTILE: f32 = 0.9;
+
 /// The top part of the thigh left out, as a share of its bone: the inner thighs press
 /// together whenever the legs close, in the capture as on the body.
 const THIGH_FREE: f32 = 0.4;
@@ -115,46 +119,33 @@ impl LegShapes {
             }
         }
         // The farthest point towards the other leg in each sphere's slice of its bone.
-        let reach = points
+        // Each point's bone and slice, and how far it reaches there towards the other leg.
+        let found: Vec<(usize, f32)> = points
             .par_iter()
             .flat_map(|p| p.par_iter())
-            .fold(
-                || vec![[0.0f32; SAMPLES]; all.len()],
-                |mut reach, &p| {
-                    let nearest = all
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &(_, a, b, _))| {
-                            let ab = b - a;
-                            let t = (p - a).dot(ab) / ab.length_squared().max(1e-12);
-                            (k, t, p.distance(a + ab * t.clamp(0.0, 1.0)))
-                        })
-                        .min_by(|x, y| x.2.total_cmp(&y.2));
-                    let Some((k, t, _)) = nearest else { return reach };
-                    let (_, a, b, medial) = all[k];
-                    if !(0.0..1.0).contains(&t) {
-                        return reach;
-                    }
-                    let off = p - (a + (b - a) * t);
-                    let r = off.length();
-                    if r <= MAX_REACH_M && off.dot(medial) >= MEDIAL_COS * r {
-                        let slot = &mut reach[k][((t * SAMPLES as f32) as usize).min(SAMPLES - 1)];
-                        *slot = slot.max(r);
-                    }
-                    reach
-                },
-            )
-            .reduce(
-                || vec![[0.0f32; SAMPLES]; all.len()],
-                |mut x, y| {
-                    for (a, b) in x.iter_mut().zip(y) {
-                        for (u, v) in a.iter_mut().zip(b) {
-                            *u = u.max(v);
-                        }
-                    }
-                    x
-                },
-            );
+            .filter_map(|&p| {
+                let (k, t, _) = all
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &(_, a, b, _))| {
+                        let ab = b - a;
+                        let t = (p - a).dot(ab) / ab.length_squared().max(1e-12);
+                        (k, t, p.distance(a + ab * t.clamp(0.0, 1.0)))
+                    })
+                    .min_by(|x, y| x.2.total_cmp(&y.2))?;
+                let (_, a, b, medial) = all[k];
+                let off = p - (a + (b - a) * t);
+                let r = off.length();
+                ((0.0..1.0).contains(&t) && r <= MAX_REACH_M && off.dot(medial) >= MEDIAL_COS * r)
+                    .then(|| (k * SAMPLES + ((t * SAMPLES as f32) as usize).min(SAMPLES - 1), r))
+            })
+            .collect();
+        let mut slices = vec![Vec::new(); all.len() * SAMPLES];
+        for (slice, r) in found {
+            slices[slice].push(r);
+        }
+        let reach: Vec<[f32; SAMPLES]> =
+            slices.chunks_mut(SAMPLES).map(|bone| std::array::from_fn(|s| quantile(&mut bone[s]))).collect();
         let mut bones: [Vec<Bone>; 2] = [Vec::new(), Vec::new()];
         let mut at = 0;
         for (side, leg) in legs.iter().enumerate() {
@@ -245,6 +236,15 @@ fn overlaps<'a>(spheres: &'a [Vec<(Vec3, f32)>; 2], allowed: Option<&'a [f32]>) 
             None => o.max(0.0),
         },
     )
+}
+
+/// The [`REACH_QUANTILE`] of `reach` (0 for none).
+fn quantile(reach: &mut [f32]) -> f32 {
+    if reach.is_empty() {
+        return 0.0;
+    }
+    reach.sort_unstable_by(f32::total_cmp);
+    reach[((reach.len() - 1) as f32 * REACH_QUANTILE).round() as usize]
 }
 
 /// A bone's radii with the slices no point fell in taken from the nearest one that has one.
