@@ -639,6 +639,13 @@ fn makehuman_dressed_with_every_corpus_motion() {
                 let GarmentRow { increase, lifted, .. } = &rows[0];
                 assert!(*lifted > 0, "T-pose shoes: {lifted} lifted, +{increase:.2} points inside");
             }
+            if motion.file_stem().is_some_and(|m| m.to_string_lossy().contains("walk")) {
+                // The walks' legs pass through each other as captured; kept apart, neither
+                // garment goes further into the body than a point more than at rest.
+                for GarmentRow { name: garment, increase, .. } in &rows {
+                    assert!(*increase <= 1.0, "{name}: {garment} +{increase:.2} points inside at worst");
+                }
+            }
             // Lifted or not, the cloth keeps its fitted shape: swells, no lumps or folds.
             for (garment, turn) in most_turns_degrees(&out, &report) {
                 assert!(turn <= 35.5, "{name}: a face of {garment} turns {turn:.1} degrees from its fitted way");
