@@ -50,7 +50,7 @@ const CHUNK_HEADER: usize = 8;
 /// buffer that cannot be read or is shorter than declared).
 pub fn load(path: &Path) -> Result<Loaded> {
     let unreadable = |e: gltf::Error| super::bad(path, "a readable glTF file", e.to_string());
-    let file = std::fs::read(path).map_err(|e| unreadable(e.into()))?;
+    let file = read_whole(path).map_err(|e| unreadable(e.into()))?;
     if let Some(declared) = file.get(8..12).filter(|_| file.starts_with(b"glTF")) {
         let declared = u32::from_le_bytes([declared[0], declared[1], declared[2], declared[3]]) as usize;
         if file.len() < declared {
@@ -60,6 +60,30 @@ pub fn load(path: &Path) -> Result<Loaded> {
         }
     }
     parse(path, file).map_err(unreadable)
+}
+
+/// Files from this size are read in two halves side by side.
+const SPLIT_READ: usize = 1 << 24;
+
+/// The whole file at `path`. A large one is read in two halves on two threads: most of the
+/// time is the kernel's copy into a fresh buffer and the faults that bring its pages in,
+/// which two threads share (the bench's 77 MB file: about half the time of one read).
+fn read_whole(path: &Path) -> std::io::Result<Vec<u8>> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileExt;
+        let file = std::fs::File::open(path)?;
+        let len = usize::try_from(file.metadata()?.len()).map_err(std::io::Error::other)?;
+        if len >= SPLIT_READ {
+            let mut bytes = vec![0u8; len];
+            let (first, second) = bytes.split_at_mut(len / 2);
+            let (a, b) = rayon::join(|| file.read_exact_at(first, 0), || file.read_exact_at(second, (len / 2) as u64));
+            a?;
+            b?;
+            return Ok(bytes);
+        }
+    }
+    std::fs::read(path)
 }
 
 fn parse(path: &Path, file: Vec<u8>) -> gltf::Result<Loaded> {

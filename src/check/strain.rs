@@ -207,13 +207,9 @@ impl<'a> StrainMeter<'a> {
                             continue;
                         }
                         let l = posed_a.distance_squared(posed[b as usize]);
-                        let q = if l >= l0 {
-                            l / l0
-                        } else if l > 0.0 {
-                            l0 / l
-                        } else {
-                            f32::INFINITY
-                        };
+                        // The longer over the shorter (infinite for an edge of no length), by
+                        // selects rather than branches: stretched and shortened edges mix.
+                        let q = l.max(l0) / l.min(l0);
                         let k = key(q).min(bins - 1);
                         histogram[k] += 1;
                         top = top.max(k);
