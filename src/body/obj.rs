@@ -381,8 +381,8 @@ fn v_lines(mut reader: impl std::io::Read) -> std::io::Result<VLines> {
         block.copy_within(complete..end, 0);
         pending = end - complete;
     }
-    let mut sorted: Vec<([u32; 3], u32)> = positions.iter().enumerate().map(|(i, p)| (bits(*p), i as u32)).collect();
-    sorted.par_sort_unstable();
+    let sorted: Vec<([u32; 3], u32)> =
+        crate::weld::sorted_keys(&positions).into_par_iter().map(crate::weld::split_key).collect();
     let mut weld = vec![0u32; positions.len()];
     let mut alone = vec![false; positions.len()];
     for run in sorted.chunk_by(|a, b| a.0 == b.0) {
