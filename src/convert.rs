@@ -62,7 +62,8 @@ pub struct Options {
 /// What happens where the legs would pass through each other.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Legs {
-    /// Turned out at the hips just enough to stay apart (`motion::apart`).
+    /// Turned out at the hips just enough to stay apart, and the arms at the shoulders off
+    /// the hips (`motion::apart`).
     #[default]
     Apart,
     /// As the motion has them.

@@ -44,8 +44,9 @@ struct Cli {
     /// planted (with the soles on y = 0).
     #[arg(long, value_enum, default_value_t = FeetArg::Free)]
     feet: FeetArg,
-    /// Where the legs would pass through each other (a narrow walk on fuller legs): turned
-    /// out at the hips just enough to stay apart, or as the motion has them.
+    /// Where the legs would pass through each other (a narrow walk on fuller legs), or the
+    /// hands sink into the hips: turned out at the hips and shoulders just enough to stay
+    /// apart, or as the motion has them.
     #[arg(long, value_enum, default_value_t = LegsArg::Apart)]
     legs: LegsArg,
     /// Resample the motion to N keys a second (rotations by slerp, translations linearly).
@@ -102,7 +103,8 @@ enum FeetArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum LegsArg {
-    /// Turned out at the hips just enough that the legs, and the garments on them, stay apart.
+    /// Turned out at the hips (and the arms at the shoulders) just enough that the limbs, and
+    /// the garments on them, stay apart.
     Apart,
     /// As the motion has them.
     Free,

@@ -639,10 +639,12 @@ fn makehuman_dressed_with_every_corpus_motion() {
                 let GarmentRow { increase, lifted, .. } = &rows[0];
                 assert!(*lifted > 0, "T-pose shoes: {lifted} lifted, +{increase:.2} points inside");
             }
-            if motion.file_stem().is_some_and(|m| m.to_string_lossy().contains("walk")) {
-                // The walks' legs pass through each other as captured; kept apart, neither
-                // garment goes further into the body than a point more than at rest.
-                for GarmentRow { name: garment, increase, .. } in &rows {
+            // The walks' legs pass through each other as captured, and the boxing's hands sink
+            // into the hips; kept apart, no garment goes more than a point further into the
+            // body than at rest. (The T-pose's feet each come over their own skin: above.)
+            let tpose = motion.file_stem().is_some_and(|m| m == "makehuman_tpose");
+            for GarmentRow { name: garment, increase, .. } in &rows {
+                if !(tpose && garment.starts_with("shoes")) {
                     assert!(*increase <= 1.0, "{name}: {garment} +{increase:.2} points inside at worst");
                 }
             }

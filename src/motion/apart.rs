@@ -1,20 +1,25 @@
-//! `--legs apart` (the default): the legs kept from passing through each other.
+//! `--legs apart` (the default): the legs kept from passing through each other, and the
+//! hands from sinking into the hips.
 //!
 //! A motion captured on one body and played on another with fuller legs can swing one leg
 //! through the other: the actor's legs passed close, the body's are wider (a narrow walk,
-//! where each foot lands near the line of the other). Nothing in linear blend skinning can
-//! keep the skin, or a garment on it, out of the other leg then; only the motion can.
+//! where each foot lands near the line of the other). Arms hanging at the sides of wider
+//! hips put the hands into them the same way. Nothing in linear blend skinning can keep the
+//! skin, or a garment on it, out of the other limb then; only the motion can.
 //!
-//! Each leg is a chain of spheres along its bones (thigh, shank and, with a toes joint, the
-//! foot), [`SAMPLES`] a bone, each as wide as the body and its garments reach towards the
-//! other leg there at rest. At every frame the two chains' overlap beyond their overlap at
-//! rest (where the thighs meet at the crotch) is found; where there is any, both legs turn
-//! out at the hip, in the plane of the leg and the hips, by the smallest angle (in steps of
-//! [`STEP_DEG`], up to [`MAX_SPREAD_DEG`]) that removes it, the feet keeping their world
-//! rotation so the soles stay as they were. The angle is the largest need within
-//! [`BLEND_SECS`] either side, then its mean over the same window (as the feet's drop): it
-//! covers every need and eases in and out. Nothing else moves. The edit is written into the
-//! BVH's own channels, so the later stages read it as a captured motion.
+//! Each limb is a chain of spheres along its bones, [`SAMPLES`] a bone, each as wide as the
+//! body and its garments reach towards the other limb there at rest: the legs (thigh, shank
+//! and, with a toes joint, the foot) towards each other, and each forearm and hand towards
+//! the thigh below it, and that thigh towards the shoulder. At every frame the overlap of
+//! two chains beyond their overlap at rest (where the thighs meet at the crotch) is found;
+//! where there is any, both legs turn out at the hip, in the plane of the leg and the hips,
+//! by the smallest angle (in steps of [`STEP_DEG`], up to [`MAX_SPREAD_DEG`]) that removes
+//! it, the feet keeping their world rotation so the soles stay as they were. Then, with the
+//! legs so turned, each arm turns out at the shoulder the same way, off its thigh. Each
+//! angle is the largest need within [`BLEND_SECS`] either side, then its mean over the same
+//! window (as the feet's drop): it covers every need and eases in and out. Nothing else
+//! moves. The edit is written into the BVH's own channels, so the later stages read it as a
+//! captured motion.
 
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
@@ -23,7 +28,7 @@ use serde::Serialize;
 use crate::bvh::pose;
 use crate::bvh::{Bvh, JointId};
 use crate::expect::Expected;
-use crate::fit::Fit;
+use crate::fit::{Fit, Role};
 
 use super::feet::{legs, smooth_drop, write_turns, Leg, Played};
 
@@ -65,9 +70,14 @@ pub struct LegsReport {
     pub overlap_before_mm: f32,
     /// The same after the edit (more than 0 only where the largest turn is not enough).
     pub overlap_after_mm: f32,
+    /// Frames where an arm was turned out, off its own thigh.
+    pub arm_frames_turned: usize,
+    /// The largest turn out of an arm, degrees.
+    pub arm_max_turn_deg: f32,
 }
 
-/// One bone of a leg as spheres: from joint `from` towards `to`, each sphere's radius.
+/// Spheres along a bone, from joint `from` towards `to`, each sphere's radius (0 for a
+/// slice left out).
 #[derive(Debug, Clone)]
 struct Bone {
     from: JointId,
@@ -77,13 +87,33 @@ struct Bone {
     carried: bool,
 }
 
-/// Both legs as chains of spheres.
+/// A limb as spheres along its bones, and how it turns out: about `pivot` (a hip or a
+/// shoulder), in the plane of the line from it to `end` and the line `out` (from the second
+/// joint to the first).
+#[derive(Debug, Clone)]
+struct Chain {
+    pivot: JointId,
+    end: JointId,
+    out: (JointId, JointId),
+    bones: Vec<Bone>,
+}
+
+/// Two chains kept apart, and their overlap at rest, each sphere of the first against each
+/// of the second (first after first, second within).
+#[derive(Debug, Clone)]
+struct Pair {
+    chains: [Chain; 2],
+    allowed: Vec<f32>,
+}
+
+/// The limbs kept apart: the legs against each other, and each forearm and hand against
+/// its own thigh (a hand that would sink into the hip).
 #[derive(Debug, Clone)]
 pub struct LegShapes {
     legs: [Leg; 2],
-    bones: [Vec<Bone>; 2],
-    /// Per pair of spheres (left after left, right within), their overlap at rest.
-    allowed: Vec<f32>,
+    pair: Pair,
+    /// Per side, the arm against its thigh; the thigh moves with the legs' turn.
+    arms: Vec<Pair>,
 }
 
 /// Where sample `k` of a bone lies along it, 0 at `from` and 1 at `to`.
@@ -91,91 +121,164 @@ fn along(k: usize) -> f32 {
     (k as f32 + 0.5) / SAMPLES as f32
 }
 
-/// The bones of a leg, from hip to toes.
-fn bones_of(leg: &Leg) -> Vec<(JointId, JointId, bool)> {
-    let mut bones = vec![(leg.up, leg.lower, false), (leg.lower, leg.foot, false)];
-    if let Some(toes) = leg.toes {
-        bones.push((leg.foot, toes, true));
-    }
-    bones
-}
+/// A bone to measure: its joints, the joint it reaches towards (the direction to it across
+/// the bone at rest), the share of it left out from its start, whether it is carried.
+type Wanted = (JointId, JointId, JointId, f32, bool);
 
 impl LegShapes {
-    /// The legs of `bvh` coincided by `fit`, shaped by `points` (scene space, the bind pose:
+    /// The limbs of `bvh` coincided by `fit`, shaped by `points` (scene space, the bind pose:
     /// the body's own vertices and its garments'); `None` when the motion has no two legs
     /// whose joints can be turned.
     pub fn measure(bvh: &Bvh, fit: &Fit, points: &[&[Vec3]]) -> Option<LegShapes> {
         let legs = legs(bvh, fit).ok()?;
         let rest = |j: JointId| fit.bind_world[j.index()].translation;
-        // Every bone of both legs, with the direction towards the other leg across it.
-        let mut all: Vec<(usize, Vec3, Vec3, Vec3)> = Vec::new();
-        for (side, leg) in legs.iter().enumerate() {
-            let towards = rest(legs[1 - side].up) - rest(leg.up);
-            for (from, to, _) in bones_of(leg) {
-                let (a, b) = (rest(from), rest(to));
-                let d = (b - a).normalize_or_zero();
-                let medial = (towards - d * towards.dot(d)).normalize_or_zero();
-                all.push((side, a, b, medial));
-            }
+        let children = bvh.children();
+        let leg_bones = |side: usize| -> Vec<Wanted> {
+            let (leg, other) = (legs[side], legs[1 - side].up);
+            let mut b = vec![(leg.up, leg.lower, other, THIGH_FREE, false), (leg.lower, leg.foot, other, 0.0, false)];
+            b.extend(leg.toes.map(|t| (leg.foot, t, other, 0.0, true)));
+            b
+        };
+        // The arms: forearm and hand against the thigh below the shoulder.
+        let arm = |lower: Role, hand: Role, up: Role, shoulder: Role| -> Option<(Vec<Wanted>, Vec<Wanted>, JointId)> {
+            let (lower, hand, up, shoulder) =
+                (fit.mapping.get(lower)?, fit.mapping.get(hand)?, fit.mapping.get(up)?, fit.mapping.get(shoulder)?);
+            let leg = legs.iter().find(|l| l.up == up)?;
+            let mut bones = vec![(lower, hand, leg.up, 0.0, false)];
+            bones.extend(children[hand.index()].first().map(|&f| (hand, f, leg.up, 0.0, false)));
+            Some((bones, vec![(leg.up, leg.lower, shoulder, 0.0, false)], shoulder))
+        };
+        let arms: Vec<_> = [
+            arm(Role::LeftLowerArm, Role::LeftHand, Role::LeftUpperLeg, Role::LeftUpperArm),
+            arm(Role::RightLowerArm, Role::RightHand, Role::RightUpperLeg, Role::RightUpperArm),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        let mut wanted: Vec<Wanted> = leg_bones(0).into_iter().chain(leg_bones(1)).collect();
+        for (a, t, _) in &arms {
+            wanted.extend(a.iter().chain(t).copied());
         }
-        // The farthest point towards the other leg in each sphere's slice of its bone.
-        // Each point's bone and slice, and how far it reaches there towards the other leg.
-        let found: Vec<(usize, f32)> = points
-            .par_iter()
-            .flat_map(|p| p.par_iter())
-            .filter_map(|&p| {
-                let (k, t, _) = all
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &(_, a, b, _))| {
-                        let ab = b - a;
-                        let t = (p - a).dot(ab) / ab.length_squared().max(1e-12);
-                        (k, t, p.distance(a + ab * t.clamp(0.0, 1.0)))
-                    })
-                    .min_by(|x, y| x.2.total_cmp(&y.2))?;
-                let (_, a, b, medial) = all[k];
-                let off = p - (a + (b - a) * t);
-                let r = off.length();
-                ((0.0..1.0).contains(&t) && r <= MAX_REACH_M && off.dot(medial) >= MEDIAL_COS * r)
-                    .then(|| (k * SAMPLES + ((t * SAMPLES as f32) as usize).min(SAMPLES - 1), r))
+        let reach = reach_of(bvh, &rest, &wanted, points);
+        let mut radii = reach.into_iter();
+        let mut chain = |bones: &[Wanted], pivot: JointId, end: JointId, out: (JointId, JointId)| Chain {
+            pivot,
+            end,
+            out,
+            bones: bones
+                .iter()
+                .map(|&(from, to, _, free, carried)| {
+                    let mut radius = filled(radii.next().unwrap_or([0.0; SAMPLES]));
+                    for (k, r) in radius.iter_mut().enumerate() {
+                        if along(k) < free {
+                            *r = 0.0;
+                        }
+                    }
+                    Bone { from, to, radius, carried }
+                })
+                .collect(),
+        };
+        let (l, r) = (legs[0], legs[1]);
+        let pair = Pair {
+            chains: [
+                chain(&leg_bones(0), l.up, l.foot, (l.up, r.up)),
+                chain(&leg_bones(1), r.up, r.foot, (r.up, l.up)),
+            ],
+            allowed: Vec::new(),
+        };
+        let shoulders = (fit.mapping.get(Role::LeftUpperArm), fit.mapping.get(Role::RightUpperArm));
+        let arms: Vec<Pair> = arms
+            .iter()
+            .filter_map(|(a, t, shoulder)| {
+                let (Some(ls), Some(rs)) = shoulders else { return None };
+                let other = if *shoulder == ls { rs } else { ls };
+                let hand = a[0].1;
+                let leg = t[0].0;
+                Some(Pair {
+                    chains: [chain(a, *shoulder, hand, (*shoulder, other)), chain(t, leg, leg, (leg, leg))],
+                    allowed: Vec::new(),
+                })
             })
             .collect();
-        let mut slices = vec![Vec::new(); all.len() * SAMPLES];
-        for (slice, r) in found {
-            slices[slice].push(r);
+        let mut shapes = LegShapes { legs, pair, arms };
+        for p in std::iter::once(&mut shapes.pair).chain(&mut shapes.arms) {
+            let spheres = p.spheres(&|j| rest(j), [None, None]);
+            p.allowed = overlaps(&spheres, None).collect();
         }
-        let reach: Vec<[f32; SAMPLES]> =
-            slices.chunks_mut(SAMPLES).map(|bone| std::array::from_fn(|s| quantile(&mut bone[s]))).collect();
-        let mut bones: [Vec<Bone>; 2] = [Vec::new(), Vec::new()];
-        let mut at = 0;
-        for (side, leg) in legs.iter().enumerate() {
-            for (from, to, carried) in bones_of(leg) {
-                bones[side].push(Bone { from, to, radius: filled(reach[at]), carried });
-                at += 1;
-            }
-        }
-        let mut shapes = LegShapes { legs, bones, allowed: Vec::new() };
-        let spheres = shapes.spheres(&|j| rest(j), [None, None]);
-        shapes.allowed = overlaps(&spheres, None).collect();
         Some(shapes)
     }
+}
 
-    /// Both legs' spheres with joints at `at`, each leg turned about its hip by its entry of
-    /// `turns` (the foot carried by the ankle without turning).
+/// Per wanted bone, how far the points reach towards its joint at each slice: each point
+/// is taken by its nearest bone of the whole skeleton at rest, and counts for the wanted
+/// bones on that bone whose direction it lies within [`MEDIAL_COS`] of.
+fn reach_of(bvh: &Bvh, rest: &dyn Fn(JointId) -> Vec3, wanted: &[Wanted], points: &[&[Vec3]]) -> Vec<[f32; SAMPLES]> {
+    let bones: Vec<(JointId, JointId)> = bvh
+        .joints
+        .iter()
+        .enumerate()
+        .filter_map(|(j, joint)| joint.parent.map(|p| (p, JointId(j as u16))))
+        .filter(|&(p, j)| rest(p).distance(rest(j)) > 1e-3)
+        .collect();
+    let lines: Vec<(Vec3, Vec3)> = bones.iter().map(|&(a, b)| (rest(a), rest(b))).collect();
+    // Per wanted bone, its place among the skeleton's bones and the direction to its joint.
+    let towards: Vec<(Option<usize>, Vec3)> = wanted
+        .iter()
+        .map(|&(from, to, target, _, _)| {
+            let (a, b) = (rest(from), rest(to));
+            let d = (b - a).normalize_or_zero();
+            let v = rest(target) - a;
+            (bones.iter().position(|&bone| bone == (from, to)), (v - d * v.dot(d)).normalize_or_zero())
+        })
+        .collect();
+    let found: Vec<(usize, f32)> = points
+        .par_iter()
+        .flat_map(|p| p.par_iter())
+        .flat_map_iter(|&p| {
+            let nearest = lines
+                .iter()
+                .enumerate()
+                .map(|(k, &(a, b))| {
+                    let ab = b - a;
+                    let t = (p - a).dot(ab) / ab.length_squared().max(1e-12);
+                    (k, t, p.distance(a + ab * t.clamp(0.0, 1.0)))
+                })
+                .min_by(|x, y| x.2.total_cmp(&y.2));
+            let mut out = Vec::new();
+            if let Some((k, t, _)) = nearest.filter(|n| (0.0..1.0).contains(&n.1)) {
+                let (a, b) = lines[k];
+                let off = p - (a + (b - a) * t);
+                let r = off.length();
+                for (w, &(place, dir)) in towards.iter().enumerate() {
+                    if place == Some(k) && r <= MAX_REACH_M && off.dot(dir) >= MEDIAL_COS * r {
+                        out.push((w * SAMPLES + ((t * SAMPLES as f32) as usize).min(SAMPLES - 1), r));
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let mut slices = vec![Vec::new(); wanted.len() * SAMPLES];
+    for (slice, r) in found {
+        slices[slice].push(r);
+    }
+    slices.chunks_mut(SAMPLES).map(|bone| std::array::from_fn(|s| quantile(&mut bone[s]))).collect()
+}
+
+impl Pair {
+    /// Both chains' spheres with joints at `at`, each turned about its pivot by its entry of
+    /// `turns` (a carried bone moved with its start, without turning).
     fn spheres(&self, at: &dyn Fn(JointId) -> Vec3, turns: [Option<Quat>; 2]) -> [Vec<(Vec3, f32)>; 2] {
         [0, 1].map(|side| {
-            let hip = at(self.legs[side].up);
-            let moved = |p: Vec3| turns[side].map_or(p, |q| hip + q * (p - hip));
-            let ankle = at(self.legs[side].foot);
-            let mut out = Vec::with_capacity(self.bones[side].len() * SAMPLES);
-            for (i, bone) in self.bones[side].iter().enumerate() {
+            let chain = &self.chains[side];
+            let pivot = at(chain.pivot);
+            let moved = |p: Vec3| turns[side].map_or(p, |q| pivot + q * (p - pivot));
+            let mut out = Vec::with_capacity(chain.bones.len() * SAMPLES);
+            for bone in &chain.bones {
                 let (a, b) = (at(bone.from), at(bone.to));
                 for (k, &r) in bone.radius.iter().enumerate() {
-                    // The top of the thigh meets the other at the crotch in any stance with
-                    // the legs together; the skin there is not what crosses.
-                    let r = if i == 0 && along(k) < THIGH_FREE { 0.0 } else { r };
                     let p = a + (b - a) * along(k);
-                    let p = if bone.carried { moved(ankle) + (p - ankle) } else { moved(p) };
+                    let p = if bone.carried { moved(a) + (p - a) } else { moved(p) };
                     out.push((p, r));
                 }
             }
@@ -183,30 +286,32 @@ impl LegShapes {
         })
     }
 
-    /// The largest overlap of the legs at joints `at` turned out by `turn` radians, beyond
-    /// their overlap at rest, metres (negative when they are apart).
-    fn excess(&self, at: &dyn Fn(JointId) -> Vec3, turn: f32) -> f32 {
-        let turns = if turn == 0.0 { [None, None] } else { self.turns(at, turn) };
+    /// The largest overlap of the chains at joints `at`, those of `turning` turned out by
+    /// `turn` radians, beyond their overlap at rest, metres (negative when they are apart).
+    fn excess(&self, at: &dyn Fn(JointId) -> Vec3, turning: [bool; 2], turn: f32) -> f32 {
+        let turns = if turn == 0.0 { [None, None] } else { self.turns(at, turning, turn) };
         let spheres = self.spheres(at, turns);
         overlaps(&spheres, Some(&self.allowed)).fold(f32::NEG_INFINITY, f32::max)
     }
 
-    /// The turns out of each leg by `angle` radians at joints `at` (scene space): about the
-    /// hip, in the plane of the hip-to-ankle line and the line between the hips.
-    fn turns(&self, at: &dyn Fn(JointId) -> Vec3, angle: f32) -> [Option<Quat>; 2] {
-        let across = at(self.legs[0].up) - at(self.legs[1].up);
+    /// The turns out of the chains of `turning` by `angle` radians at joints `at` (scene
+    /// space): about the pivot, in the plane of the pivot-to-end line and the `out` line.
+    fn turns(&self, at: &dyn Fn(JointId) -> Vec3, turning: [bool; 2], angle: f32) -> [Option<Quat>; 2] {
         [0, 1].map(|side| {
-            let out = if side == 0 { across } else { -across };
-            let leg = at(self.legs[side].foot) - at(self.legs[side].up);
-            let axis = leg.cross(out);
-            (axis.length() > 1e-6 * leg.length() * out.length()).then(|| Quat::from_axis_angle(axis.normalize(), angle))
+            let chain = &self.chains[side];
+            let out = at(chain.out.0) - at(chain.out.1);
+            let limb = at(chain.end) - at(chain.pivot);
+            let axis = limb.cross(out);
+            (turning[side] && axis.length() > 1e-6 * limb.length() * out.length())
+                .then(|| Quat::from_axis_angle(axis.normalize(), angle))
         })
     }
 
-    /// The smallest turn out (radians) that leaves no overlap beyond rest at joints `at`: 0
-    /// when there is none; the one of least overlap when no turn up to the largest removes it.
-    fn turn_needed(&self, at: &dyn Fn(JointId) -> Vec3) -> (f32, f32) {
-        let before = self.excess(at, 0.0);
+    /// The smallest turn out (radians) of the chains of `turning` that leaves no overlap
+    /// beyond rest at joints `at`, with the overlap before: 0 when there is none; the one of
+    /// least overlap when no turn up to the largest removes it.
+    fn turn_needed(&self, at: &dyn Fn(JointId) -> Vec3, turning: [bool; 2]) -> (f32, f32) {
+        let before = self.excess(at, turning, 0.0);
         if before <= 0.0 {
             return (0.0, before);
         }
@@ -214,7 +319,7 @@ impl LegShapes {
         let mut least = (0.0, before);
         for s in 1..=steps {
             let turn = (s as f32 * STEP_DEG).to_radians();
-            let e = self.excess(at, turn);
+            let e = self.excess(at, turning, turn);
             if e <= 0.0 {
                 return (turn, before);
             }
@@ -226,16 +331,20 @@ impl LegShapes {
     }
 }
 
-/// Each pair's overlap of the left leg's spheres with the right's (left after left, right
-/// within), less its entry of `allowed` when given.
+/// Each pair's overlap of the first chain's spheres with the second's (first after first,
+/// second within), less its entry of `allowed` when given.
 fn overlaps<'a>(spheres: &'a [Vec<(Vec3, f32)>; 2], allowed: Option<&'a [f32]>) -> impl Iterator<Item = f32> + 'a {
-    let right = &spheres[1];
-    spheres[0].iter().flat_map(move |&(p, r)| right.iter().map(move |&(q, s)| r + s - p.distance(q))).enumerate().map(
-        move |(k, o)| match allowed {
+    let second = &spheres[1];
+    spheres[0]
+        .iter()
+        .flat_map(move |&(p, r)| {
+            second.iter().map(move |&(q, s)| if r > 0.0 && s > 0.0 { r + s - p.distance(q) } else { f32::NEG_INFINITY })
+        })
+        .enumerate()
+        .map(move |(k, o)| match allowed {
             Some(a) => o - a[k],
             None => o.max(0.0),
-        },
-    )
+        })
 }
 
 /// The [`REACH_QUANTILE`] of `reach` (0 for none).
@@ -259,50 +368,98 @@ fn filled(radius: [f32; SAMPLES]) -> [f32; SAMPLES] {
     })
 }
 
-/// The motion with its legs kept apart, and what the edit did; `None` for the motion when
-/// nothing needed turning.
+/// The motion with its legs kept apart and its hands off the thighs, and what the edit did;
+/// `None` for the motion when nothing needed turning.
 pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LegShapes) -> (Option<Bvh>, LegsReport) {
     let played = Played::new(expected);
     let n = played.positions.len();
+    let dt = bvh.motion.frame_time_secs;
+    let window = (BLEND_SECS / dt).round().max(1.0) as usize;
+    let both = [true, true];
     let needs: Vec<(f32, f32)> = (0..n)
         .into_par_iter()
         .map(|f| {
             let p = &played.positions[f];
-            shapes.turn_needed(&|j: JointId| p[j.index()])
+            shapes.pair.turn_needed(&|j: JointId| p[j.index()], both)
         })
         .collect();
     let before = needs.iter().map(|n| n.1).fold(0.0, f32::max);
     let need: Vec<f32> = needs.iter().map(|n| n.0).collect();
-    let dt = bvh.motion.frame_time_secs;
-    let turn = smooth_drop(&need, (BLEND_SECS / dt).round().max(1.0) as usize);
+    let turn = smooth_drop(&need, window);
+    // The joints with the legs turned: where the arms are kept off the thighs.
+    let moved: Vec<Vec<Vec3>> = (0..n)
+        .into_par_iter()
+        .map(|f| {
+            let p = &played.positions[f];
+            let at = |j: JointId| p[j.index()];
+            let mut q = p.clone();
+            if turn[f] > 0.0 {
+                for (leg, turn) in shapes.legs.iter().zip(shapes.pair.turns(&at, both, turn[f])) {
+                    let Some(turn) = turn else { continue };
+                    let hip = at(leg.up);
+                    for j in [Some(leg.lower), Some(leg.foot), leg.toes].into_iter().flatten() {
+                        q[j.index()] = hip + turn * (at(j) - hip);
+                    }
+                    if let Some(t) = leg.toes {
+                        // The foot keeps its world rotation: the toes move with the ankle.
+                        q[t.index()] = q[leg.foot.index()] + (at(t) - at(leg.foot));
+                    }
+                }
+            }
+            q
+        })
+        .collect();
+    let arm_turns: Vec<Vec<f32>> = shapes
+        .arms
+        .iter()
+        .map(|pair| {
+            let need: Vec<f32> =
+                moved.par_iter().map(|q| pair.turn_needed(&|j: JointId| q[j.index()], [true, false]).0).collect();
+            smooth_drop(&need, window)
+        })
+        .collect();
+    let turned = |t: &[f32]| t.iter().filter(|t| **t > 0.0).count();
+    let largest = |t: &[f32]| t.iter().copied().fold(0.0, f32::max).to_degrees();
     let mut report = LegsReport {
-        frames_turned: turn.iter().filter(|t| **t > 0.0).count(),
-        max_turn_deg: turn.iter().copied().fold(0.0, f32::max).to_degrees(),
+        frames_turned: turned(&turn),
+        max_turn_deg: largest(&turn),
         overlap_before_mm: before * 1e3,
         overlap_after_mm: 0.0,
+        arm_frames_turned: (0..n).filter(|&f| arm_turns.iter().any(|t| t[f] > 0.0)).count(),
+        arm_max_turn_deg: arm_turns.iter().map(|t| largest(t)).fold(0.0, f32::max),
     };
-    if report.frames_turned == 0 {
+    if report.frames_turned == 0 && report.arm_frames_turned == 0 {
         return (None, report);
     }
     let mut edited = bvh.clone();
     let c = fit.scene_from_bvh.rotation;
     let mut world = Vec::new();
     let mut after = 0.0f32;
-    for (f, (&turn, p)) in turn.iter().zip(&played.positions).enumerate() {
-        if turn == 0.0 {
+    for f in 0..n {
+        let arms: Vec<f32> = arm_turns.iter().map(|t| t[f]).collect();
+        if turn[f] == 0.0 && arms.iter().all(|t| *t == 0.0) {
             continue;
         }
+        let p = &played.positions[f];
         let at = |j: JointId| p[j.index()];
-        after = after.max(shapes.excess(&at, turn));
         let start = f * bvh.motion.channel_count;
         let frame = &mut edited.motion.values[start..start + bvh.motion.channel_count];
         pose::world_transforms(bvh, Some(frame), fit.reading, &mut world);
         let mut turns: Vec<Option<Quat>> = vec![None; bvh.joints.len()];
         let mut holds: Vec<Option<Quat>> = vec![None; bvh.joints.len()];
-        for (leg, q) in shapes.legs.iter().zip(shapes.turns(&at, turn)) {
-            if let Some(q) = q {
-                turns[leg.up.index()] = Some(c.inverse() * q * c);
-                holds[leg.foot.index()] = Some(Quat::IDENTITY);
+        if turn[f] > 0.0 {
+            after = after.max(shapes.pair.excess(&at, both, turn[f]));
+            for (leg, q) in shapes.legs.iter().zip(shapes.pair.turns(&at, both, turn[f])) {
+                if let Some(q) = q {
+                    turns[leg.up.index()] = Some(c.inverse() * q * c);
+                    holds[leg.foot.index()] = Some(Quat::IDENTITY);
+                }
+            }
+        }
+        for (pair, &t) in shapes.arms.iter().zip(&arms) {
+            let q = &moved[f];
+            if let (true, [Some(q), _]) = (t > 0.0, pair.turns(&|j: JointId| q[j.index()], [true, false], t)) {
+                turns[pair.chains[0].pivot.index()] = Some(c.inverse() * q * c);
             }
         }
         write_turns(bvh, &world, &turns, &holds, frame);
