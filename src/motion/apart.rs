@@ -121,9 +121,10 @@ fn along(k: usize) -> f32 {
     (k as f32 + 0.5) / SAMPLES as f32
 }
 
-/// A bone to measure: its joints, the joint it reaches towards (the direction to it across
-/// the bone at rest), the share of it left out from its start, whether it is carried.
-type Wanted = (JointId, JointId, JointId, f32, bool);
+/// A bone to measure: its joints, the line it reaches along (across the bone, from the first
+/// joint towards the second at rest: the limb's own root towards the other limb's), the share
+/// of it left out from its start, whether it is carried.
+type Wanted = (JointId, JointId, (JointId, JointId), f32, bool);
 
 impl LegShapes {
     /// The limbs of `bvh` coincided by `fit`, shaped by `points` (scene space, the bind pose:
@@ -134,32 +135,34 @@ impl LegShapes {
         let rest = |j: JointId| fit.bind_world[j.index()].translation;
         let children = bvh.children();
         let leg_bones = |side: usize| -> Vec<Wanted> {
-            let (leg, other) = (legs[side], legs[1 - side].up);
+            let (leg, other) = (legs[side], (legs[side].up, legs[1 - side].up));
             let mut b = vec![(leg.up, leg.lower, other, THIGH_FREE, false), (leg.lower, leg.foot, other, 0.0, false)];
             b.extend(leg.toes.map(|t| (leg.foot, t, other, 0.0, true)));
             b
         };
-        // The arms: forearm and hand against the thigh below the shoulder.
-        let arm = |lower: Role, hand: Role, up: Role, shoulder: Role| -> Option<(Vec<Wanted>, Vec<Wanted>, JointId)> {
-            let (lower, hand, up, shoulder) =
-                (fit.mapping.get(lower)?, fit.mapping.get(hand)?, fit.mapping.get(up)?, fit.mapping.get(shoulder)?);
-            let leg = legs.iter().find(|l| l.up == up)?;
-            let mut bones = vec![(lower, hand, leg.up, 0.0, false)];
-            bones.extend(children[hand.index()].first().map(|&f| (hand, f, leg.up, 0.0, false)));
-            Some((bones, vec![(leg.up, leg.lower, shoulder, 0.0, false)], shoulder))
+        // The arms: forearm and hand (to the hand's first child) against the thigh below the
+        // shoulder; each with its shoulder and the other shoulder.
+        let arm = |side: usize, [lower, hand, shoulder, other]: [Role; 4]| {
+            let get = |r: Role| fit.mapping.get(r);
+            let (lower, hand, shoulder, other) = (get(lower)?, get(hand)?, get(shoulder)?, get(other)?);
+            let leg = legs[side];
+            let mut bones: Vec<Wanted> = vec![(lower, hand, (shoulder, leg.up), 0.0, false)];
+            bones.extend(children[hand.index()].first().map(|&f| (hand, f, (shoulder, leg.up), 0.0, false)));
+            let thigh: Vec<Wanted> = vec![(leg.up, leg.lower, (leg.up, shoulder), 0.0, false)];
+            Some((bones, thigh, shoulder, other))
         };
         let arms: Vec<_> = [
-            arm(Role::LeftLowerArm, Role::LeftHand, Role::LeftUpperLeg, Role::LeftUpperArm),
-            arm(Role::RightLowerArm, Role::RightHand, Role::RightUpperLeg, Role::RightUpperArm),
+            arm(0, [Role::LeftLowerArm, Role::LeftHand, Role::LeftUpperArm, Role::RightUpperArm]),
+            arm(1, [Role::RightLowerArm, Role::RightHand, Role::RightUpperArm, Role::LeftUpperArm]),
         ]
         .into_iter()
         .flatten()
         .collect();
         let mut wanted: Vec<Wanted> = leg_bones(0).into_iter().chain(leg_bones(1)).collect();
-        for (a, t, _) in &arms {
-            wanted.extend(a.iter().chain(t).copied());
+        for (bones, thigh, _, _) in &arms {
+            wanted.extend(bones.iter().chain(thigh).copied());
         }
-        let reach = reach_of(bvh, &rest, &wanted, points);
+        let reach = reach_of(&bones_besides(fit, &wanted), &rest, &wanted, points);
         let mut radii = reach.into_iter();
         let mut chain = |bones: &[Wanted], pivot: JointId, end: JointId, out: (JointId, JointId)| Chain {
             pivot,
@@ -186,18 +189,13 @@ impl LegShapes {
             ],
             allowed: Vec::new(),
         };
-        let shoulders = (fit.mapping.get(Role::LeftUpperArm), fit.mapping.get(Role::RightUpperArm));
+        // In the order their reach was measured in.
         let arms: Vec<Pair> = arms
             .iter()
-            .filter_map(|(a, t, shoulder)| {
-                let (Some(ls), Some(rs)) = shoulders else { return None };
-                let other = if *shoulder == ls { rs } else { ls };
-                let hand = a[0].1;
-                let leg = t[0].0;
-                Some(Pair {
-                    chains: [chain(a, *shoulder, hand, (*shoulder, other)), chain(t, leg, leg, (leg, leg))],
-                    allowed: Vec::new(),
-                })
+            .map(|(bones, thigh, shoulder, other)| {
+                let (hand, leg) = (bones[0].1, thigh[0].0);
+                let arm = chain(bones, *shoulder, hand, (*shoulder, *other));
+                Pair { chains: [arm, chain(thigh, leg, leg, (leg, leg))], allowed: Vec::new() }
             })
             .collect();
         let mut shapes = LegShapes { legs, pair, arms };
@@ -209,25 +207,53 @@ impl LegShapes {
     }
 }
 
+/// The `wanted` bones, and besides them the trunk, the shoulders and the upper arms (by their
+/// roles): the bones a point of the body may be nearer to instead (a point of the waist is
+/// not the forearm's). The bones from the hips to the thighs are not among them: they run
+/// through the top of the thighs, and would take its points.
+fn bones_besides(fit: &Fit, wanted: &[Wanted]) -> Vec<(JointId, JointId)> {
+    use Role::{
+        Head, Hips, LeftLowerArm, LeftShoulder, LeftUpperArm, Neck, RightLowerArm, RightShoulder, RightUpperArm,
+    };
+    let mut bones: Vec<(JointId, JointId)> = wanted.iter().map(|&(from, to, ..)| (from, to)).collect();
+    for (a, b) in [
+        (Hips, Neck),
+        (Neck, Head),
+        (Neck, LeftShoulder),
+        (LeftShoulder, LeftUpperArm),
+        (LeftUpperArm, LeftLowerArm),
+        (Neck, RightShoulder),
+        (RightShoulder, RightUpperArm),
+        (RightUpperArm, RightLowerArm),
+    ] {
+        if let (Some(a), Some(b)) = (fit.mapping.get(a), fit.mapping.get(b)) {
+            if !bones.contains(&(a, b)) {
+                bones.push((a, b));
+            }
+        }
+    }
+    bones
+}
+
 /// Per wanted bone, how far the points reach towards its joint at each slice: each point
-/// is taken by its nearest bone of the whole skeleton at rest, and counts for the wanted
-/// bones on that bone whose direction it lies within [`MEDIAL_COS`] of.
-fn reach_of(bvh: &Bvh, rest: &dyn Fn(JointId) -> Vec3, wanted: &[Wanted], points: &[&[Vec3]]) -> Vec<[f32; SAMPLES]> {
-    let bones: Vec<(JointId, JointId)> = bvh
-        .joints
-        .iter()
-        .enumerate()
-        .filter_map(|(j, joint)| joint.parent.map(|p| (p, JointId(j as u16))))
-        .filter(|&(p, j)| rest(p).distance(rest(j)) > 1e-3)
-        .collect();
+/// is taken by its nearest of `bones` at rest, and counts for the wanted bones on that bone
+/// whose direction it lies within [`MEDIAL_COS`] of.
+fn reach_of(
+    bones: &[(JointId, JointId)],
+    rest: &dyn Fn(JointId) -> Vec3,
+    wanted: &[Wanted],
+    points: &[&[Vec3]],
+) -> Vec<[f32; SAMPLES]> {
+    let bones: Vec<(JointId, JointId)> =
+        bones.iter().copied().filter(|&(p, j)| rest(p).distance(rest(j)) > 1e-3).collect();
     let lines: Vec<(Vec3, Vec3)> = bones.iter().map(|&(a, b)| (rest(a), rest(b))).collect();
     // Per wanted bone, its place among the skeleton's bones and the direction to its joint.
     let towards: Vec<(Option<usize>, Vec3)> = wanted
         .iter()
-        .map(|&(from, to, target, _, _)| {
+        .map(|&(from, to, (origin, target), _, _)| {
             let (a, b) = (rest(from), rest(to));
             let d = (b - a).normalize_or_zero();
-            let v = rest(target) - a;
+            let v = rest(target) - rest(origin);
             (bones.iter().position(|&bone| bone == (from, to)), (v - d * v.dot(d)).normalize_or_zero())
         })
         .collect();
@@ -335,16 +361,12 @@ impl Pair {
 /// second within), less its entry of `allowed` when given.
 fn overlaps<'a>(spheres: &'a [Vec<(Vec3, f32)>; 2], allowed: Option<&'a [f32]>) -> impl Iterator<Item = f32> + 'a {
     let second = &spheres[1];
-    spheres[0]
-        .iter()
-        .flat_map(move |&(p, r)| {
-            second.iter().map(move |&(q, s)| if r > 0.0 && s > 0.0 { r + s - p.distance(q) } else { f32::NEG_INFINITY })
-        })
-        .enumerate()
-        .map(move |(k, o)| match allowed {
+    spheres[0].iter().flat_map(move |&(p, r)| second.iter().map(move |&(q, s)| r + s - p.distance(q))).enumerate().map(
+        move |(k, o)| match allowed {
             Some(a) => o - a[k],
             None => o.max(0.0),
-        })
+        },
+    )
 }
 
 /// The [`REACH_QUANTILE`] of `reach` (0 for none).
