@@ -311,7 +311,7 @@ fn leg_shapes(
     body: &crate::scan::Body,
     scene: &[Vec3],
     garments: &[dress::Garment],
-) -> Option<motion::apart::LegShapes> {
+) -> Option<motion::apart::LimbShapes> {
     // At most about [`LEG_SHAPE_POINTS`] of each mesh, evenly taken: a fine scan's spacing is
     // well below what the shapes need.
     let step = |n: usize| n.div_ceil(LEG_SHAPE_POINTS).max(1);
@@ -330,7 +330,7 @@ fn leg_shapes(
         })
         .collect();
     let points: Vec<&[Vec3]> = std::iter::once(own.as_slice()).chain(worn.iter().map(Vec::as_slice)).collect();
-    motion::apart::LegShapes::measure(bvh, fit, &points)
+    motion::apart::LimbShapes::measure(bvh, fit, &points)
 }
 
 /// The motion as the options edit it before the bake: resampled (`--fps`), its legs kept
@@ -345,7 +345,7 @@ fn edit_motion(
     fit: &fit::Fit,
     floor_y: f32,
     soles: &[motion::feet::Sole; 2],
-    shapes: impl FnOnce() -> Option<motion::apart::LegShapes>,
+    shapes: impl FnOnce() -> Option<motion::apart::LimbShapes>,
 ) -> Result<(Option<crate::bvh::Bvh>, Option<motion::feet::FeetReport>, Option<motion::apart::LegsReport>)> {
     let resampled = match options.fps {
         Some(fps) => Some(

@@ -19,6 +19,23 @@ fn convert(scan: &Path, bvh: &Path, out: &Path, more: &[&str]) -> Value {
     serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
 }
 
+/// The BVH text `bvh` with each frame line (after `Frame Time`) made anew by `frame` from its
+/// values; every other line as it was.
+fn with_frames(bvh: &str, frame: impl Fn(Vec<&str>) -> String) -> String {
+    let mut in_motion = false;
+    let mut out = String::new();
+    for line in bvh.lines() {
+        if in_motion {
+            out += &frame(line.split_whitespace().collect());
+        } else {
+            out += line;
+            in_motion = line.starts_with("Frame Time");
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// Frames of a fixed-rate clip of `frames` frames `dt` apart at `fps`: one at 0 and one every
 /// `1 / fps` seconds up to the end.
 fn fixed_rate_frames(frames: usize, dt: f64, fps: f64) -> usize {
@@ -197,26 +214,13 @@ fn feet_lock_names_a_leg_joint_it_cannot_turn() {
     // The knee's last two values dropped from every frame line.
     let parsed = bvh2gltf::bvh::read(&root().join("samples/dance.bvh")).unwrap();
     let first = parsed.joint(parsed.find("LeftLeg").unwrap()).first_channel;
-    let motion = lines.iter().position(|l| l.starts_with("Frame Time")).unwrap();
     let bvh = dir.join("one-axis-knee.bvh");
-    let text: Vec<String> = lines
-        .iter()
-        .enumerate()
-        .map(|(i, l)| {
-            if i <= motion {
-                return l.clone();
-            }
-            let values: Vec<&str> = l.split_whitespace().collect();
-            let kept: Vec<&str> = values
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != first + 1 && *k != first + 2)
-                .map(|(_, v)| *v)
-                .collect();
-            kept.join(" ")
-        })
-        .collect();
-    std::fs::write(&bvh, text.join("\n") + "\n").unwrap();
+    let text = with_frames(&lines.join("\n"), |values| {
+        let kept: Vec<&str> =
+            values.iter().enumerate().filter(|(k, _)| *k != first + 1 && *k != first + 2).map(|(_, v)| *v).collect();
+        kept.join(" ")
+    });
+    std::fs::write(&bvh, text).unwrap();
     let out = dir.join("out.glb");
     let o = run(&["samples/mannequin.obj", bvh.to_str().unwrap(), out.to_str().unwrap(), "--feet", "lock"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -334,22 +338,14 @@ fn crossing_legs_are_turned_apart() {
     };
     let (left, right) = (z_of("LeftUpLeg"), z_of("RightUpLeg"));
     let dance = std::fs::read_to_string(&sample).unwrap();
-    let motion = dance.lines().position(|l| l.starts_with("Frame Time")).unwrap();
-    let text: Vec<String> = dance
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i <= motion {
-                return l.to_owned();
-            }
-            let mut values: Vec<f64> = l.split_whitespace().map(|v| v.parse().unwrap()).collect();
-            values[left] -= 10.0;
-            values[right] += 10.0;
-            values.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" ")
-        })
-        .collect();
+    let text = with_frames(&dance, |values| {
+        let mut values: Vec<f64> = values.iter().map(|v| v.parse().unwrap()).collect();
+        values[left] -= 10.0;
+        values[right] += 10.0;
+        values.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" ")
+    });
     let crossed = dir.join("crossed.bvh");
-    std::fs::write(&crossed, text.join("\n") + "\n").unwrap();
+    std::fs::write(&crossed, text).unwrap();
     let scan = root().join("samples/mannequin.obj");
     let (apart, free) = (dir.join("apart.glb"), dir.join("free.glb"));
     let a = convert(&scan, &crossed, &apart, &[]);

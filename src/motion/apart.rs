@@ -109,7 +109,7 @@ struct Pair {
 /// The limbs kept apart: the legs against each other, and each forearm and hand against
 /// its own thigh (a hand that would sink into the hip).
 #[derive(Debug, Clone)]
-pub struct LegShapes {
+pub struct LimbShapes {
     legs: [Leg; 2],
     pair: Pair,
     /// Per side, the arm against its thigh; the thigh moves with the legs' turn.
@@ -126,11 +126,11 @@ fn along(k: usize) -> f32 {
 /// of it left out from its start, whether it is carried.
 type Wanted = (JointId, JointId, (JointId, JointId), f32, bool);
 
-impl LegShapes {
+impl LimbShapes {
     /// The limbs of `bvh` coincided by `fit`, shaped by `points` (scene space, the bind pose:
     /// the body's own vertices and its garments'); `None` when the motion has no two legs
     /// whose joints can be turned.
-    pub fn measure(bvh: &Bvh, fit: &Fit, points: &[&[Vec3]]) -> Option<LegShapes> {
+    pub fn measure(bvh: &Bvh, fit: &Fit, points: &[&[Vec3]]) -> Option<LimbShapes> {
         let legs = legs(bvh, fit).ok()?;
         let rest = |j: JointId| fit.bind_world[j.index()].translation;
         let children = bvh.children();
@@ -198,7 +198,7 @@ impl LegShapes {
                 Pair { chains: [arm, chain(thigh, leg, leg, (leg, leg))], allowed: Vec::new() }
             })
             .collect();
-        let mut shapes = LegShapes { legs, pair, arms };
+        let mut shapes = LimbShapes { legs, pair, arms };
         for p in std::iter::once(&mut shapes.pair).chain(&mut shapes.arms) {
             let spheres = p.spheres(&|j| rest(j), [None, None]);
             p.allowed = overlaps(&spheres, None).collect();
@@ -392,7 +392,7 @@ fn filled(radius: [f32; SAMPLES]) -> [f32; SAMPLES] {
 
 /// The motion with its legs kept apart and its hands off the thighs, and what the edit did;
 /// `None` for the motion when nothing needed turning.
-pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LegShapes) -> (Option<Bvh>, LegsReport) {
+pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LimbShapes) -> (Option<Bvh>, LegsReport) {
     let played = Played::new(expected);
     let n = played.positions.len();
     let dt = bvh.motion.frame_time_secs;
@@ -419,7 +419,7 @@ pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LegShapes) 
                 for (leg, turn) in shapes.legs.iter().zip(shapes.pair.turns(&at, both, turn[f])) {
                     let Some(turn) = turn else { continue };
                     let hip = at(leg.up);
-                    for j in [Some(leg.lower), Some(leg.foot), leg.toes].into_iter().flatten() {
+                    for j in [leg.lower, leg.foot] {
                         q[j.index()] = hip + turn * (at(j) - hip);
                     }
                     if let Some(t) = leg.toes {

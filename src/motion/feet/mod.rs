@@ -274,7 +274,7 @@ fn drop_needed(hip: Vec3, target: Vec3, length: f32) -> f32 {
 }
 
 /// The largest need within `frames` either side, then its mean over the same window: a drop
-/// that covers every need nearby and eases in and out.
+/// (or, in `motion::apart`, a turn) that covers every need nearby and eases in and out.
 pub(super) fn smooth_drop(need: &[f32], frames: usize) -> Vec<f32> {
     let n = need.len();
     let window = |f: usize| f.saturating_sub(frames)..(f + frames + 1).min(n);
