@@ -634,19 +634,11 @@ fn makehuman_dressed_with_every_corpus_motion() {
             print_row(&name, &row);
             let rows = garment_rows(&report);
             print_garments(&rows);
-            if motion.file_stem().is_some_and(|m| m == "makehuman_tpose") && *outfit == "shoes" {
-                // Each foot comes over its own skin in the T-pose; lifting takes the shoes out.
-                let GarmentRow { increase, lifted, .. } = &rows[0];
-                assert!(*lifted > 0, "T-pose shoes: {lifted} lifted, +{increase:.2} points inside");
-            }
             // The walks' legs pass through each other as captured, and the boxing's hands sink
             // into the hips; kept apart, no garment goes more than a point further into the
-            // body than at rest. (The T-pose's feet each come over their own skin: above.)
-            let tpose = motion.file_stem().is_some_and(|m| m == "makehuman_tpose");
+            // body than at rest.
             for GarmentRow { name: garment, increase, .. } in &rows {
-                if !(tpose && garment.starts_with("shoes")) {
-                    assert!(*increase <= 1.0, "{name}: {garment} +{increase:.2} points inside at worst");
-                }
+                assert!(*increase <= 1.0, "{name}: {garment} +{increase:.2} points inside at worst");
             }
             // Lifted or not, the cloth keeps its fitted shape: swells, no lumps or folds.
             for (garment, turn) in most_turns_degrees(&out, &report) {

@@ -377,3 +377,52 @@ fn crossing_legs_are_turned_apart() {
     assert_eq!(plain["motion"]["legs"]["frames_turned"].as_u64(), Some(0), "{}", plain["motion"]["legs"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A hip bone that the coincidence must swing round to reach the body's hip joint (the dance
+/// with each thigh's OFFSET moved behind and above the hips, as a skeleton whose hips are
+/// built otherwise than the body's) does not spin the legs: played in the BVH's own rest
+/// pose (every rotation zero), each foot of the skin still points the way it points at rest,
+/// within 5 degrees. The chain below the hip bone keeps the hips' twist. On the corpus's
+/// MakeHuman skeleton in its T-pose, whose pelvis bones swing 32 degrees, the same.
+#[test]
+fn a_swung_hip_bone_leaves_the_feet_pointing_forward() {
+    let dir = temp_dir("swung");
+    let dance = std::fs::read_to_string(root().join("samples/dance.bvh")).unwrap();
+    let moved = dance
+        .replace("OFFSET 9.0000 -7.0000 1.0000", "OFFSET 7.0000 -3.0000 -7.0000")
+        .replace("OFFSET -9.0000 -7.0000 1.0000", "OFFSET -7.0000 -3.0000 -7.0000");
+    assert_ne!(moved, dance);
+    let parsed = bvh2gltf::bvh::read(&root().join("samples/dance.bvh")).unwrap();
+    let rotations: Vec<bool> =
+        parsed.joints.iter().flat_map(|j| j.channels.iter().map(|c| c.to_string().ends_with("rotation"))).collect();
+    let rest = with_frames(&moved, |values| {
+        let zeroed = values.iter().zip(&rotations).map(|(v, &r)| if r { "0" } else { v });
+        zeroed.collect::<Vec<_>>().join(" ")
+    });
+    let bvh = dir.join("swung.bvh");
+    std::fs::write(&bvh, rest).unwrap();
+    let mut cases = vec![(root().join("samples/mannequin.obj"), bvh, ["LeftFoot", "RightFoot"])];
+    if let Some(c) = corpus("a_swung_hip_bone_leaves_the_feet_pointing_forward") {
+        cases.push((
+            c.join("bodies/makehuman_hm08_base.obj"),
+            c.join("motions/makehuman_tpose.bvh"),
+            ["foot.L", "foot.R"],
+        ));
+    }
+    for (scan, motion, feet) in cases {
+        let out = dir.join("swung.glb");
+        let report = convert(&scan, &motion, &out, &[]);
+        assert!(report["check"]["passed"].as_bool().unwrap());
+        let model = bvh2gltf::check::read(&out).unwrap();
+        let names: Vec<Option<String>> = (0..256).map(|j| model.joint_name(0, j)).collect();
+        for foot in feet {
+            let j = names.iter().position(|n| n.as_deref() == Some(foot)).unwrap();
+            // How far the foot's joint matrix turns the forward axis about the vertical.
+            let forward = model.joint_matrices(Some(0.0))[0][j].transform_vector3(glam::Vec3::Z);
+            let turn = forward.x.atan2(forward.z).to_degrees();
+            println!("{} + {}: {foot} turned {turn:.1} degrees about the vertical", scan.display(), motion.display());
+            assert!(turn.abs() <= 5.0, "{foot}: {turn} degrees");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -2,7 +2,9 @@
 //! 1e-6: `sample_fingerprint_paper.json` with `--weights paper`, recorded before the pipeline
 //! was restructured (see: #7) and before the smooth weights came, so the paper's method is
 //! shown to be reproduced exactly as it was; `sample_fingerprint_smooth.json` with the
-//! default weights.
+//! default weights. Both were recorded again when the coincidence stopped handing a bone's
+//! swing down its chain as a twist: the bind rotations (node transforms, inverse bind
+//! matrices) changed, by up to 1.1e-5 and 0.021; the paper's weights did not.
 //!
 //! A fingerprint holds, for every array the file stores (positions, normals, joints,
 //! weights, inverse bind matrices, node transforms, animation times and values), its length,

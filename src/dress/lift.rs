@@ -1,6 +1,6 @@
 //! Lifting off the skin the garment vertices that no weights keep out of the body: where the
-//! body folds over its own skin in a pose (hm08's feet in the corpus's T-pose motion, each
-//! coming over its own skin), a vertex that rides its skin is carried into the fold. Moved out at
+//! body folds over its own skin in a pose (behind a knee bent far), a vertex that rides its
+//! skin is carried into the fold. Moved out at
 //! rest away from the skin it was matched to ([`outward`]), by as far as the fold reaches, it
 //! rides its skin that much further out and clears it; the cloth around it rises with it
 //! ([`apply`]), and no face of the garment turns more than 35 degrees from its fitted way

@@ -226,6 +226,13 @@ struct Bind {
 /// Pose coincidence, from the root down: each joint turned so that its children's bones
 /// point at the body's joints (type II: one child; type I: the spine leads, a left-right
 /// pair fixes the twist).
+///
+/// A type II joint turns by the shortest arc from where its bone points in the frame of the
+/// nearest type I joint above it (or the root), not in its parent's: the chain from the hips
+/// to a foot, or from the chest to a hand, keeps the twist of the hips or the chest. A short
+/// bone aimed across the chain's line (MakeHuman's pelvis bone, from the hips out to the
+/// hip joint) would otherwise hand the spin it takes to every bone below it, and the motion,
+/// which plays the BVH's own rotations, would spin the leg back by as much: feet turned in.
 fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
     let (bvh, role_of) = (inputs.bvh, &inputs.role_of);
     let n = bvh.joints.len();
@@ -250,8 +257,11 @@ fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
     let hips = inputs.joint(Role::Hips)?;
     let mut bind =
         Bind { world: vec![Transform::IDENTITY; n], rotation: vec![Quat::IDENTITY; n], turned_deg: vec![0.0; n] };
+    // Per joint, the world rotation its children's bones are turned from.
+    let mut reference = vec![Quat::IDENTITY; n];
     for i in 0..n {
         let parent = bvh.joints[i].parent.map(|p| bind.world[p.index()]);
+        let from = bvh.joints[i].parent.map_or(Quat::IDENTITY, |p| reference[p.index()]);
         let position = match parent {
             Some(p) => p.translation + p.rotation * offset[i],
             None => {
@@ -279,7 +289,7 @@ fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
                 rest_vector += offset[k];
                 k = bvh.joints[k].parent.map_or(i, JointId::index);
             }
-            pairs.push((parent_rotation * rest_vector, goal - position, role));
+            pairs.push((from * rest_vector, goal - position, role));
         }
         let correction = match pairs.as_slice() {
             [] => Quat::IDENTITY,
@@ -294,8 +304,12 @@ fn pose(inputs: &Inputs<'_>, offset: &[Vec3]) -> Result<Bind, Mismatch> {
                 }
             }
         };
-        bind.turned_deg[i] = correction.angle_between(Quat::IDENTITY).to_degrees();
-        let rotation = (correction * parent_rotation).normalize();
+        let rotation = if pairs.is_empty() { parent_rotation } else { (correction * from).normalize() };
+        reference[i] = match (bvh.joints[i].parent, pairs.len()) {
+            (Some(p), 0 | 1) => reference[p.index()],
+            _ => rotation,
+        };
+        bind.turned_deg[i] = rotation.angle_between(parent_rotation).to_degrees();
         bind.rotation[i] = (parent_rotation.inverse() * rotation).normalize();
         bind.world[i] = Transform { translation: position, rotation };
     }
