@@ -20,6 +20,10 @@ use rayon::prelude::*;
 /// Triangles per leaf, at most.
 const LEAF: usize = 12;
 
+/// Points searched in turn on one thread by [`TriangleTree::closest_each`], each from the
+/// answer before it.
+const RUN: usize = 256;
+
 /// Below this many triangles a subtree is built on one thread.
 const PARALLEL_MIN: usize = 1 << 15;
 
@@ -137,8 +141,42 @@ impl<'a> TriangleTree<'a> {
     /// if any; of triangles equally close, the lowest numbered, so that a tree over fewer of
     /// the triangles gives the same answer wherever it holds the nearest.
     pub fn closest(&self, p: Vec3, limit: f32) -> Option<Closest> {
+        self.closest_from(p, limit, None)
+    }
+
+    /// [`TriangleTree::closest`] for each of `points`, on all threads. Points that follow one
+    /// another in `points` mostly lie side by side (a mesh's vertices in file order): each
+    /// search starts from the triangle the one before it found, as near as the answer
+    /// or nearly, and so passes over most of the tree at once. The answers are the same.
+    pub fn closest_each(&self, points: &[Vec3], limit: f32) -> Vec<Option<Closest>> {
+        points
+            .par_chunks(RUN)
+            .flat_map_iter(|run| {
+                let mut last = None;
+                run.iter().map(move |&p| {
+                    let found = self.closest_from(p, limit, last);
+                    last = found.map(|c| c.triangle);
+                    found
+                })
+            })
+            .collect()
+    }
+
+    /// [`TriangleTree::closest`], starting from triangle `start` (one the tree holds) as the
+    /// best so far where it is within `limit`: a search with less to pass over, and the same
+    /// answer, the nearest and lowest numbered being the same whichever is met first.
+    fn closest_from(&self, p: Vec3, limit: f32, start: Option<u32>) -> Option<Closest> {
         let mut reach = limit * limit;
         let mut best: Option<Closest> = None;
+        if let Some(t) = start {
+            let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+            let (point, bary) = closest_on_triangle(p, a, b, c);
+            let d = point.distance_squared(p);
+            if d <= reach {
+                reach = d;
+                best = Some(Closest { triangle: t, bary, point, distance: d });
+            }
+        }
         let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
         // Each wide node takes the place of at least one level of the binary tree, which is
         // at most 64 deep (its nodes split the keys' 64 bits one at a time: no two keys are
@@ -401,6 +439,19 @@ mod tests {
         let (full, near) = (tree.closest(p, 0.1), TriangleTree::within(&positions, &triangles, p - 0.1, p + 0.1));
         assert_eq!(full.map(|c| c.triangle), near.closest(p, 0.1).map(|c| c.triangle));
         assert!(near.order.len() < triangles.len() / 2);
+        // Searched in turn, each from the answer before it, the same answers: points side by
+        // side along the strip, then points far apart, some beyond a limit.
+        let points: Vec<Vec3> = (0..2000)
+            .map(|k| Vec3::new(k as f32 * 1e-3, 0.005 + 0.003 * (k % 5) as f32, 0.001 * (k % 7) as f32))
+            .chain((0..300).map(|k| Vec3::new((k * 37 % 300) as f32 * 6.7e-3, 0.02 * (k % 3) as f32, -0.01)))
+            .collect();
+        for limit in [f32::INFINITY, 0.012] {
+            let each = tree.closest_each(&points, limit);
+            for (p, got) in points.iter().zip(each) {
+                let one = tree.closest(*p, limit);
+                assert_eq!(got.map(|c| (c.triangle, c.distance)), one.map(|c| (c.triangle, c.distance)), "{p}");
+            }
+        }
     }
 
     #[test]

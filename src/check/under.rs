@@ -82,12 +82,12 @@ impl SkinUnder {
     /// vertices): a caller that asks again and again builds it once.
     pub fn find_in(&mut self, tree: &TriangleTree<'_>, garment: &[Vec3], vertices: &[usize]) {
         let todo: Vec<usize> = vertices.iter().copied().filter(|&v| !self.known[v]).collect();
-        let found: Vec<Option<Marker>> = todo
-            .par_iter()
-            .map(|&v| {
-                let c = tree.closest(garment[v], self.reach)?;
-                Some(marker(tree.positions(), tree.triangles(), garment[v], &c))
-            })
+        let points: Vec<Vec3> = todo.iter().map(|&v| garment[v]).collect();
+        let found: Vec<Option<Marker>> = tree
+            .closest_each(&points, self.reach)
+            .into_par_iter()
+            .zip(points)
+            .map(|(c, p)| Some(marker(tree.positions(), tree.triangles(), p, &c?)))
             .collect();
         for (v, m) in todo.into_iter().zip(found) {
             (self.markers[v], self.known[v]) = (m, true);

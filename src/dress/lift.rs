@@ -286,10 +286,9 @@ fn depths(
             at.iter().map(|&i| weights.influences[vertices[i]].skin_point(positions[vertices[i]], skinning)).collect();
         let (lo, hi) = bounds(points.iter().copied());
         let tree = TriangleTree::within(surface, &proxy.triangles, lo - most, hi + most);
-        let found: Vec<Option<f32>> = points.par_iter().map(|p| tree.closest(*p, most).map(|c| c.distance)).collect();
-        for (&i, d) in at.iter().zip(found) {
-            if let Some(d) = d {
-                depth[i] = Some(depth[i].unwrap_or(0.0).max(d));
+        for (&i, c) in at.iter().zip(tree.closest_each(&points, most)) {
+            if let Some(c) = c {
+                depth[i] = Some(depth[i].unwrap_or(0.0).max(c.distance));
             }
         }
     }

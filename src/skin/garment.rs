@@ -107,11 +107,12 @@ pub fn weigh(body: &BodySurface<'_>, positions: &[Vec3], triangles: &[[u32; 3]],
     let garment_normals = vertex_normals(positions, triangles);
     // Per vertex: the closest body point within reach (for the fall-back too), and whether
     // the normals agree there.
-    let found: Vec<Option<(Closest, bool)>> = positions
-        .par_iter()
+    let found: Vec<Option<(Closest, bool)>> = tree
+        .closest_each(positions, limit)
+        .into_par_iter()
         .zip(&garment_normals)
-        .map(|(&p, &n)| {
-            let c = tree.closest(p, limit)?;
+        .map(|(c, &n)| {
+            let c = c?;
             let corners = body.triangles[c.triangle as usize];
             let body_normal = corners
                 .iter()
