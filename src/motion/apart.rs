@@ -30,7 +30,7 @@ use crate::bvh::{Bvh, JointId};
 use crate::expect::Expected;
 use crate::fit::{Fit, Role};
 
-use super::feet::{legs, smooth_drop, write_turns, Leg, Played};
+use super::limbs::{cover_and_ease, legs, write_turns, Leg, Played};
 
 /// Spheres along each bone.
 pub const SAMPLES: usize = 12;
@@ -407,7 +407,7 @@ pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LimbShapes)
         .collect();
     let before = needs.iter().map(|n| n.1).fold(0.0, f32::max);
     let need: Vec<f32> = needs.iter().map(|n| n.0).collect();
-    let turn = smooth_drop(&need, window);
+    let turn = cover_and_ease(&need, window);
     // The joints with the legs turned: where the arms are kept off the thighs.
     let moved: Vec<Vec<Vec3>> = (0..n)
         .into_par_iter()
@@ -437,7 +437,7 @@ pub fn apart(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, shapes: &LimbShapes)
         .map(|pair| {
             let need: Vec<f32> =
                 moved.par_iter().map(|q| pair.turn_needed(&|j: JointId| q[j.index()], [true, false]).0).collect();
-            smooth_drop(&need, window)
+            cover_and_ease(&need, window)
         })
         .collect();
     let turned = |t: &[f32]| t.iter().filter(|t| **t > 0.0).count();

@@ -5,6 +5,7 @@
 pub mod apart;
 pub mod euler;
 pub mod feet;
+mod limbs;
 pub mod reduce;
 pub mod resample;
 

@@ -16,17 +16,16 @@
 //! (file axes and units), so every later stage reads it as a captured motion.
 
 use glam::{Quat, Vec2, Vec3, Vec4};
-use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::bvh::pose::{self, Transform};
+use crate::bvh::pose;
 use crate::bvh::{Bvh, Channel, JointId};
 use crate::error::Mismatch;
 use crate::expect::Expected;
 use crate::fit::{map, Fit, Role};
 use crate::skin::Influences;
 
-use super::euler;
+use super::limbs::{cover_and_ease, legs, write_turns, Leg, Played};
 
 pub mod contact;
 
@@ -37,15 +36,6 @@ pub const BLEND_SECS: f64 = 0.12;
 
 /// How far above the body's lowest point a vertex may lie to count as sole, metres.
 pub const SOLE_HEIGHT_M: f32 = 0.03;
-
-/// The joints of one leg.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Leg {
-    pub(super) up: JointId,
-    pub(super) lower: JointId,
-    pub(super) foot: JointId,
-    pub(super) toes: Option<JointId>,
-}
 
 /// One foot's contacts and sliding.
 #[derive(Debug, Clone, Serialize)]
@@ -77,29 +67,6 @@ pub struct FeetReport {
     /// The 95th percentile, over frames and the bones above the hips, of the angle by which
     /// the lock turned a bone, degrees.
     pub upper_body_turn_p95_deg: f32,
-}
-
-/// The legs of a mapping, left then right.
-pub(super) fn legs(bvh: &Bvh, fit: &Fit) -> Result<[Leg; 2], Mismatch> {
-    let get = |role: Role| fit.mapping.get(role).ok_or_else(|| Mismatch::new(format!("a joint for {role:?}"), "none"));
-    let leg = |up, lower, foot, toes| -> Result<Leg, Mismatch> {
-        let leg = Leg { up: get(up)?, lower: get(lower)?, foot: get(foot)?, toes: fit.mapping.get(toes) };
-        for j in [leg.up, leg.lower, leg.foot] {
-            let joint = bvh.joint(j);
-            if euler::order(&joint.channels).is_none() {
-                let found: Vec<String> = joint.channels.iter().map(Channel::to_string).collect();
-                return Err(Mismatch::new(
-                    format!("three rotation channels on every leg joint for --feet lock (line {})", joint.line),
-                    format!("{} with {}", joint.name, found.join(" ")),
-                ));
-            }
-        }
-        Ok(leg)
-    };
-    Ok([
-        leg(Role::LeftUpperLeg, Role::LeftLowerLeg, Role::LeftFoot, Role::LeftToes)?,
-        leg(Role::RightUpperLeg, Role::RightLowerLeg, Role::RightFoot, Role::RightToes)?,
-    ])
 }
 
 /// Each foot's sole: the body's vertices within [`SOLE_HEIGHT_M`] of its lowest point that
@@ -135,31 +102,6 @@ pub fn soles(bvh: &Bvh, fit: &Fit, positions: &[Vec3], influences: &[Influences]
         sole.influences = sole.influences.iter().step_by(step).copied().collect();
     }
     soles
-}
-
-/// What the lock needs of the motion as the body plays it, per frame.
-pub(super) struct Played {
-    /// `model_from_joint` translation per joint, scene.
-    pub(super) positions: Vec<Vec<Vec3>>,
-    /// Skinning matrices per joint.
-    skinning: Vec<Vec<glam::Mat4>>,
-}
-
-impl Played {
-    pub(super) fn new(expected: &Expected<'_>) -> Played {
-        let (positions, skinning) = (0..expected.frame_count())
-            .into_par_iter()
-            .map(|f| {
-                let (pose, skinning) = expected.pose_and_skinning(f);
-                (pose.iter().map(|m| m.w_axis.truncate()).collect::<Vec<Vec3>>(), skinning)
-            })
-            .unzip();
-        Played { positions, skinning }
-    }
-
-    fn track(&self, j: JointId) -> Vec<Vec3> {
-        self.positions.iter().map(|p| p[j.index()]).collect()
-    }
 }
 
 /// The frames a foot is in contact: its ankle or the ball of its foot planted.
@@ -273,15 +215,6 @@ fn drop_needed(hip: Vec3, target: Vec3, length: f32) -> f32 {
     (-v.y - (length * length - flat).sqrt()).max(0.0)
 }
 
-/// The largest need within `frames` either side, then its mean over the same window: a drop
-/// (or, in `motion::apart`, a turn) that covers every need nearby and eases in and out.
-pub(super) fn smooth_drop(need: &[f32], frames: usize) -> Vec<f32> {
-    let n = need.len();
-    let window = |f: usize| f.saturating_sub(frames)..(f + frames + 1).min(n);
-    let peak: Vec<f32> = (0..n).map(|f| need[window(f)].iter().copied().fold(0.0, f32::max)).collect();
-    (0..n).map(|f| peak[window(f)].iter().sum::<f32>() / window(f).len() as f32).collect()
-}
-
 /// The motion with its feet locked, and the report of the feet before and after.
 ///
 /// # Errors
@@ -312,7 +245,7 @@ pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) ->
                 .fold(0.0, f32::max)
         })
         .collect();
-    let drop = smooth_drop(&need, (BLEND_SECS / dt).round().max(1.0) as usize);
+    let drop = cover_and_ease(&need, (BLEND_SECS / dt).round().max(1.0) as usize);
     let mut edited = bvh.clone();
     let c = fit.scene_from_bvh.rotation;
     let root = bvh.roots().next();
@@ -358,36 +291,6 @@ pub fn lock(expected: &Expected<'_>, bvh: &Bvh, fit: &Fit, soles: &[Sole; 2]) ->
         }
     }
     Ok(edited)
-}
-
-/// Writes into `frame` the local rotations that turn each joint with a `turns` entry by it on
-/// top of the rotation it inherits, and give each joint with a `holds` entry its world
-/// rotation as it was, turned by that entry (file axes; `world` is the frame's world
-/// transforms before the edit). Every other joint keeps its local rotation.
-pub(super) fn write_turns(
-    bvh: &Bvh,
-    world: &[Transform],
-    turns: &[Option<Quat>],
-    holds: &[Option<Quat>],
-    frame: &mut [f32],
-) {
-    let mut new_world: Vec<Quat> = Vec::with_capacity(bvh.joints.len());
-    for (j, joint) in bvh.joints.iter().enumerate() {
-        let parent_old = joint.parent.map_or(Quat::IDENTITY, |p| world[p.index()].rotation);
-        let parent_new = joint.parent.map_or(Quat::IDENTITY, |p| new_world[p.index()]);
-        let local = parent_old.inverse() * world[j].rotation;
-        let inherited = parent_new * local;
-        let wanted = match (turns[j], holds[j]) {
-            (Some(turn), _) => turn * inherited,
-            (None, Some(hold)) => hold * world[j].rotation,
-            (None, None) => inherited,
-        };
-        new_world.push(wanted);
-        if wanted != inherited {
-            let range = joint.first_channel..joint.first_channel + joint.channels.len();
-            euler::set_rotation(joint, &mut frame[range], (parent_new.inverse() * wanted).normalize());
-        }
-    }
 }
 
 /// Moves the root by `delta` (scene metres turned into file axes) through its position
@@ -493,7 +396,7 @@ mod tests {
         let mut need = vec![0.0f32; 40];
         need[20] = 0.05;
         need[21] = 0.03;
-        let drop = smooth_drop(&need, 3);
+        let drop = cover_and_ease(&need, 3);
         assert!(need.iter().zip(&drop).all(|(n, d)| d + 1e-7 >= *n), "{drop:?}");
         assert_eq!(drop[10], 0.0);
         assert!(drop[16] > 0.0 && drop[16] < drop[19], "eases in: {drop:?}");
