@@ -5,8 +5,8 @@
 //! `cargo bench --bench convert`. Both sides are the best of three runs, each conversion
 //! writing a new output file. Targets: the whole conversion within 3 times the `tobj` load,
 //! the weights stage within half of it; peak heap within 3 times the output file. Then the same body dressed in generated trousers of 100k
-//! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files: the same
-//! 3x target. Between the two, the motion stages once (`--feet lock --max-error-mm 1`), with
+//! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files, stage by
+//! stage with the peak heap as for the body: the same 3x time target. Between the two, the motion stages once (`--feet lock --max-error-mm 1`), with
 //! the time of locking the feet and of reducing the keys.
 
 // A benchmark stops at the first failure, with the reason.
@@ -92,18 +92,18 @@ fn main() {
         let garment = tmp.join("trousers.obj");
         std::fs::write(&garment, to_obj_named(&trousers(&params, garment_vertices), &Frame::IDENTITY, "trousers"))
             .unwrap();
+        let both_base = LIVE.load(Ordering::Relaxed);
+        PEAK.store(both_base, Ordering::Relaxed);
         let both_ms = tobj_best_ms(&[&scan, &garment]);
+        let both_peak = PEAK.load(Ordering::Relaxed) - both_base;
         let dressed = Options { garments: vec![garment.clone()], ..options };
-        let (dressed_ms, done, _, _) = best_of_three(&dressed);
-        let g = &done.report.garments[0];
+        let (dressed_ms, done, stage_peaks, base) = best_of_three(&dressed);
         println!(
-            "dressed in {} ({} garment vertices): {dressed_ms:.1} ms, tobj loading both {both_ms:.1} ms: {:.2} x tobj \
-             (target <= 3); the garments dressed beside the body's mesh prepared {:.1} ms",
+            "dressed in {} ({} garment vertices), against tobj loading both files:",
             garment.display(),
-            g.vertices,
-            dressed_ms / both_ms,
-            done.timings_ms.iter().find(|(s, _)| s == "prepare meshes").map_or(0.0, |t| t.1)
+            done.report.garments[0].vertices
         );
+        report(&scan, &bvh, &out, both_ms, both_peak, dressed_ms, &done, &stage_peaks, base);
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
