@@ -389,8 +389,8 @@ fn a_swung_hip_bone_leaves_the_feet_pointing_forward() {
     let dir = temp_dir("swung");
     let dance = std::fs::read_to_string(root().join("samples/dance.bvh")).unwrap();
     let moved = dance
-        .replace("OFFSET 9.0000 -7.0000 1.0000", "OFFSET 7.0000 -3.0000 -7.0000")
-        .replace("OFFSET -9.0000 -7.0000 1.0000", "OFFSET -7.0000 -3.0000 -7.0000");
+        .replace("OFFSET 9.0000 -7.0000 1.0000", "OFFSET 4.0000 -2.0000 -9.0000")
+        .replace("OFFSET -9.0000 -7.0000 1.0000", "OFFSET -4.0000 -2.0000 -9.0000");
     assert_ne!(moved, dance);
     let parsed = bvh2gltf::bvh::read(&root().join("samples/dance.bvh")).unwrap();
     let rotations: Vec<bool> =
