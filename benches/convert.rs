@@ -4,10 +4,11 @@
 //! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
 //! `cargo bench --bench convert`. Both sides are the best of three runs, each conversion
 //! writing a new output file. Targets: the whole conversion within 3 times the `tobj` load,
-//! the weights stage within half of it; peak heap within 3 times the output file. Then the same body dressed in generated trousers of 100k
+//! the weights stage within half of it; peak heap within 3 times the output file. After it,
+//! the motion stages once (`--feet lock --max-error-mm 1`), with the time of locking the feet
+//! and of reducing the keys. Then the same body dressed in generated trousers of 100k
 //! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files, stage by
-//! stage with the peak heap as for the body: the same 3x time target. Between the two, the motion stages once (`--feet lock --max-error-mm 1`), with
-//! the time of locking the feet and of reducing the keys.
+//! stage with the peak heap as for the body: the same 3x time target.
 
 // A benchmark stops at the first failure, with the reason.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -41,10 +42,7 @@ fn main() {
             p
         }
     };
-    let tobj_base = LIVE.load(Ordering::Relaxed);
-    PEAK.store(tobj_base, Ordering::Relaxed);
-    let tobj_ms = tobj_best_ms(&[&scan]);
-    let tobj_peak = PEAK.load(Ordering::Relaxed) - tobj_base;
+    let (tobj_ms, tobj_peak) = tobj_best(&[&scan]);
     // The same body as binary PLY, read by the crate's reader.
     let ply = tmp.join("body.ply");
     std::fs::write(&ply, binary_ply(&generate(&params))).unwrap();
@@ -92,10 +90,7 @@ fn main() {
         let garment = tmp.join("trousers.obj");
         std::fs::write(&garment, to_obj_named(&trousers(&params, garment_vertices), &Frame::IDENTITY, "trousers"))
             .unwrap();
-        let both_base = LIVE.load(Ordering::Relaxed);
-        PEAK.store(both_base, Ordering::Relaxed);
-        let both_ms = tobj_best_ms(&[&scan, &garment]);
-        let both_peak = PEAK.load(Ordering::Relaxed) - both_base;
+        let (both_ms, both_peak) = tobj_best(&[&scan, &garment]);
         let dressed = Options { garments: vec![garment.clone()], ..options };
         let (dressed_ms, done, stage_peaks, base) = best_of_three(&dressed);
         println!(
@@ -127,8 +122,11 @@ fn binary_ply(body: &bvh2gltf::synth::body::Body) -> Vec<u8> {
     out
 }
 
-/// The best of three `tobj` loads of all `files`, milliseconds.
-fn tobj_best_ms(files: &[&PathBuf]) -> f64 {
+/// The best of three `tobj` loads of all `files`, milliseconds, and the peak heap above what
+/// was live before them, bytes.
+fn tobj_best(files: &[&PathBuf]) -> (f64, usize) {
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
     let options = tobj::LoadOptions { triangulate: true, ..Default::default() };
     let mut best = f64::INFINITY;
     for _ in 0..3 {
@@ -138,7 +136,7 @@ fn tobj_best_ms(files: &[&PathBuf]) -> f64 {
         }
         best = best.min(start.elapsed().as_secs_f64() * 1e3);
     }
-    best
+    (best, PEAK.load(Ordering::Relaxed) - base)
 }
 
 /// (total ms, the conversion, each stage's peak, the heap before it)

@@ -1,16 +1,15 @@
-//! Lifting off the skin the garment vertices that no weights keep out of the body: where the
-//! body folds over its own skin in a pose (behind a knee bent far), a vertex that rides its
-//! skin is carried into the fold. Moved out at
-//! rest away from the skin it was matched to ([`outward`]), by as far as the fold reaches, it
-//! rides its skin that much further out and clears it; the cloth around it rises with it
-//! ([`apply`]), and no face of the garment turns more than 35 degrees from its fitted way
-//! (`smooth_swells`): a swell, not a lump or a fold. The move is kept only where it takes
-//! the vertex out of the body at more of the dressing poses than before and at none fewer,
-//! and stretches its edges no further in motion (a lifted vertex lies further from the
-//! joints it bends about); where another part of the body comes over the skin (one thigh
-//! into the other) lifting does not clear it, and the garment is left as it was fitted. A
-//! garment kept out by clusters (`dress::clusters`) is not lifted: finer than a lift is high,
-//! it shows each lifted patch as a lump once the joint under it bends.
+//! Lifting off the skin the garment vertices that no weights keep out of the body: where the body
+//! folds over its own skin in a pose (behind a knee bent far), a vertex that rides its skin is
+//! carried into the fold. Moved out at rest away from the skin it was matched to ([`outward`]), by
+//! as far as the fold reaches, it rides its skin that much further out and clears it; the cloth
+//! around it rises with it ([`apply`]), and no face of the garment turns more than 35 degrees from
+//! its fitted way (`smooth_swells`): a swell, not a lump or a fold. The move is kept only where it
+//! takes the vertex out of the body at more of the dressing poses than before and at none fewer,
+//! and stretches its edges no further in motion (a lifted vertex lies further from the joints it
+//! bends about); where another part of the body comes over the skin (one thigh into the other)
+//! lifting does not clear it, and the garment is left as it was fitted. A garment kept out by
+//! clusters (`dress::clusters`) is not lifted: finer than a lift is high, it shows each lifted
+//! patch as a lump once the joint under it bends.
 
 use std::collections::BinaryHeap;
 

@@ -69,8 +69,9 @@ impl Played {
     }
 }
 
-/// The largest need within `frames` either side, then its mean over the same window: a drop
-/// (the root's for `--feet lock`, a limb's turn for `--legs apart`) that covers every need nearby and eases in and out.
+/// The largest need within `frames` either side, then its mean over the same window: a
+/// change (the root's drop for `--feet lock`, a limb's turn for `--legs apart`) that covers
+/// every need nearby and eases in and out.
 pub(super) fn cover_and_ease(need: &[f32], frames: usize) -> Vec<f32> {
     let n = need.len();
     let window = |f: usize| f.saturating_sub(frames)..(f + frames + 1).min(n);
