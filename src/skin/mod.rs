@@ -187,14 +187,19 @@ pub struct WeightReport {
 impl SkinWeights {
     /// The report of these weights; `bvh` names the joints.
     pub fn report(&self, bvh: &Bvh) -> WeightReport {
+        // Counted by joint, then named: a million vertices look up no name.
         let mut influences_per_vertex = [0; 4];
-        let mut vertices_per_joint: BTreeMap<String, usize> = BTreeMap::new();
+        let mut per_joint = vec![0usize; bvh.joints.len()];
         for inf in &self.influences {
             let used = inf.weights().iter().filter(|w| **w > 0.0).count();
             if let Some(slot) = used.checked_sub(1) {
                 influences_per_vertex[slot] += 1;
-                *vertices_per_joint.entry(bvh.joint(JointId(inf.joints()[0])).name.clone()).or_insert(0) += 1;
+                per_joint[usize::from(inf.joints()[0])] += 1;
             }
+        }
+        let mut vertices_per_joint: BTreeMap<String, usize> = BTreeMap::new();
+        for (k, &n) in per_joint.iter().enumerate().filter(|(_, n)| **n > 0) {
+            *vertices_per_joint.entry(bvh.joint(JointId(k as u16)).name.clone()).or_insert(0) += n;
         }
         WeightReport {
             method: match self.method {
