@@ -22,6 +22,16 @@ unsafe impl GlobalAlloc for Counting {
         }
         p
     }
+    // Forwarded too, so that a large zeroed allocation takes fresh zero pages from `System`
+    // as it does outside the benchmarks, rather than being allocated and then cleared.
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc_zeroed(layout) };
+        if !p.is_null() {
+            let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        }
+        p
+    }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         let p = unsafe { System.realloc(ptr, layout, new_size) };
         if !p.is_null() {

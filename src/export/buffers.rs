@@ -15,39 +15,39 @@ pub(super) fn put_floats(out: &mut [u8], values: &[f32]) {
 /// Collects the bytes of one buffer.
 pub(super) struct BinBuilder {
     buffer: Index<json::Buffer>,
+    /// Zeroed ahead of what is written (padding stays zero); `len` bytes are written.
     bytes: Vec<u8>,
+    len: usize,
 }
 
 impl BinBuilder {
-    /// A builder that reserves `capacity` bytes, so a large buffer is not grown by
-    /// doubling (which would briefly hold it three times).
+    /// A builder that reserves `capacity` zeroed bytes at once, so a large buffer is not
+    /// grown by doubling (which would briefly hold it three times) nor cleared on one thread:
+    /// a large zeroed allocation takes fresh pages, which the threads writing the views
+    /// then fault in side by side.
     pub(super) fn with_capacity(buffer: Index<json::Buffer>, capacity: usize) -> Self {
-        BinBuilder { buffer, bytes: Vec::with_capacity(capacity) }
+        BinBuilder { buffer, bytes: vec![0; capacity], len: 0 }
     }
 
     /// Appends `data` at a 4-byte boundary and adds its view.
     pub(super) fn view(
         &mut self,
         root: &mut json::Root,
-        data: Vec<u8>,
+        data: &[u8],
         target: Option<json::buffer::Target>,
         stride: Option<usize>,
     ) -> Index<json::buffer::View> {
-        self.view_of(root, target, stride, |bytes| bytes.extend_from_slice(&data))
+        self.view_of(root, target, stride, data.len(), |out| out.copy_from_slice(data))
     }
 
-    /// Appends little-endian floats without an intermediate copy, and adds their view.
+    /// Appends little-endian floats, and adds their view.
     pub(super) fn floats(
         &mut self,
         root: &mut json::Root,
-        values: impl Iterator<Item = f32>,
+        values: &[f32],
         target: Option<json::buffer::Target>,
     ) -> Index<json::buffer::View> {
-        self.view_of(root, target, None, |bytes| {
-            for v in values {
-                bytes.extend_from_slice(&v.to_le_bytes());
-            }
-        })
+        self.view_of(root, target, None, 4 * values.len(), |out| put_floats(out, values))
     }
 
     /// Appends `size` bytes for each of `items`, each written by `write` into its own bytes,
@@ -62,10 +62,8 @@ impl BinBuilder {
     ) -> Index<json::buffer::View> {
         // Runs of items per task: a few tasks per thread, each writing a run of bytes.
         const RUN: usize = 1 << 14;
-        self.view_of(root, target, None, |bytes| {
-            let start = bytes.len();
-            bytes.resize(start + items.len() * size, 0);
-            bytes[start..].par_chunks_mut(RUN * size).zip(items.par_chunks(RUN)).for_each(|(out, items)| {
+        self.view_of(root, target, None, items.len() * size, |bytes| {
+            bytes.par_chunks_mut(RUN * size).zip(items.par_chunks(RUN)).for_each(|(out, items)| {
                 for (out, item) in out.chunks_exact_mut(size).zip(items) {
                     write(item, out);
                 }
@@ -73,19 +71,21 @@ impl BinBuilder {
         })
     }
 
+    /// Adds the view of `length` bytes at the next 4-byte boundary, which `write` fills.
     fn view_of(
         &mut self,
         root: &mut json::Root,
         target: Option<json::buffer::Target>,
         stride: Option<usize>,
-        write: impl FnOnce(&mut Vec<u8>),
+        length: usize,
+        write: impl FnOnce(&mut [u8]),
     ) -> Index<json::buffer::View> {
-        while self.bytes.len() % 4 != 0 {
-            self.bytes.push(0);
+        let offset = self.len.next_multiple_of(4);
+        if self.bytes.len() < offset + length {
+            self.bytes.resize(offset + length, 0);
         }
-        let offset = self.bytes.len();
-        write(&mut self.bytes);
-        let length = self.bytes.len() - offset;
+        write(&mut self.bytes[offset..offset + length]);
+        self.len = offset + length;
         root.push(json::buffer::View {
             buffer: self.buffer,
             byte_length: USize64::from(length),
@@ -100,10 +100,9 @@ impl BinBuilder {
 
     /// The finished bytes, padded to 4; sets the buffer's length.
     pub(super) fn finish(mut self, root: &mut json::Root) -> Vec<u8> {
-        while self.bytes.len() % 4 != 0 {
-            self.bytes.push(0);
-        }
-        root.buffers[self.buffer.value()].byte_length = USize64::from(self.bytes.len());
+        let len = self.len.next_multiple_of(4);
+        self.bytes.resize(len, 0);
+        root.buffers[self.buffer.value()].byte_length = USize64::from(len);
         self.bytes
     }
 }

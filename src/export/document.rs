@@ -190,7 +190,7 @@ fn push_mesh(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh, wide_
 /// it has one; not metallic.
 fn push_material(root: &mut json::Root, bin: &mut BinBuilder, m: &SkinnedMesh) -> Index<json::Material> {
     let base_color_texture = m.texture.as_ref().map(|texture| {
-        let view = bin.view(root, texture.bytes.clone(), None, None);
+        let view = bin.view(root, &texture.bytes, None, None);
         let image = root.push(json::Image {
             buffer_view: Some(view),
             mime_type: Some(json::image::MimeType(texture.mime_type.to_owned())),
@@ -247,7 +247,8 @@ fn push_skeleton(
             node.children.get_or_insert_with(Vec::new).push(child);
         }
     }
-    let ibm_view = bin.floats(root, asset.joints.iter().flat_map(|j| j.joint_from_model.to_cols_array()), None);
+    let ibm: Vec<f32> = asset.joints.iter().flat_map(|j| j.joint_from_model.to_cols_array()).collect();
+    let ibm_view = bin.floats(root, &ibm, None);
     let ibm_acc = root.push(accessor(ibm_view, asset.joints.len(), C::F32, T::Mat4, None));
     let roots: Vec<Index<json::Node>> =
         asset.joints.iter().zip(&joint_nodes).filter(|(j, _)| j.parent.is_none()).map(|(_, n)| *n).collect();
@@ -290,10 +291,10 @@ fn push_animation(root: &mut json::Root, bin: &mut BinBuilder, asset: &Asset, jo
                     serde_json::json!([key.first().copied().unwrap_or(0.0)]),
                     serde_json::json!([key.last().copied().unwrap_or(0.0)]),
                 );
-                let view = bin.floats(root, key.iter().copied(), None);
+                let view = bin.floats(root, &key, None);
                 root.push(accessor(view, key.len(), C::F32, T::Scalar, Some(bounds)))
             });
-            let view = bin.floats(root, values.into_iter(), None);
+            let view = bin.floats(root, &values, None);
             let output = root.push(accessor(view, count, C::F32, type_, None));
             samplers.push(json::animation::Sampler {
                 extensions: None,
