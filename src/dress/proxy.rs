@@ -15,10 +15,12 @@
 //! Bodies of up to [`FINE_ABOVE`] triangles are tested as they are. The check always tests
 //! the body itself.
 
+use std::sync::atomic::AtomicBool;
+use std::sync::atomic::Ordering::Relaxed;
+
 use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
-use crate::bins::Bins;
 use crate::skin::garment::BodySurface;
 use crate::skin::Influences;
 
@@ -83,22 +85,23 @@ impl Proxy {
 }
 
 /// The body merged by cubes of edge `cell`: each cube's vertices (those the triangles use)
-/// become one at their mean, posed by the influences of the lowest numbered of them.
+/// become one at their mean, posed by the influences of the lowest numbered of them. On all
+/// threads: the used vertices sorted by cube, then by number, give each cube's vertices in
+/// ascending order and the cubes z, y, x first to last, whatever the threads.
 fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
-    let mut used = vec![false; body.positions.len()];
-    for t in body.triangles {
-        for &v in t {
-            used[v as usize] = true;
-        }
-    }
+    let n = body.positions.len();
+    let used: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+    body.triangles.par_iter().flat_map_iter(|t| t.iter()).for_each(|&v| used[v as usize].store(true, Relaxed));
+    let used: Vec<bool> = used.into_iter().map(AtomicBool::into_inner).collect();
     let (lo, hi) = body
         .positions
-        .iter()
+        .par_iter()
         .zip(&used)
         .filter(|(_, u)| **u)
-        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)));
-    // The cells of the used vertices' box, counted out (`Bins`): each cell's vertices in
-    // ascending order, the cells z, y, x first to last. At most 2^24 of them.
+        .map(|(p, _)| (*p, *p))
+        .reduce(|| (Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (a, b)| (lo.min(a), hi.max(b)));
+    // The cells of the used vertices' box. At most 2^24 of them, so that a cell's number
+    // and a vertex's fit in one key.
     let grid = |cell: f32| ((hi - lo) / cell).max(Vec3::ZERO).as_uvec3().min(glam::UVec3::splat(1 << 24)) + 1;
     let mut cell = cell;
     while grid(cell).as_dvec3().element_product() > f64::from(1 << 24) {
@@ -107,21 +110,29 @@ fn merged(body: &BodySurface<'_>, cell: f32) -> Proxy {
     let dims = grid(cell);
     let cell_of = |p: Vec3| {
         let c = ((p - lo) / cell).as_uvec3().min(dims - 1);
-        (c.z as usize * dims.y as usize + c.y as usize) * dims.x as usize + c.x as usize
+        (u64::from(c.z) * u64::from(dims.y) + u64::from(c.y)) * u64::from(dims.x) + u64::from(c.x)
     };
-    let count = dims.x as usize * dims.y as usize * dims.z as usize;
-    let cells = Bins::new(count, |f| {
-        (0..body.positions.len()).filter(|&v| used[v]).for_each(|v| f(v as u32, cell_of(body.positions[v])));
-    });
-    let mut merged_as = vec![u32::MAX; body.positions.len()];
-    let (mut positions, mut influences) = (Vec::new(), Vec::new());
-    for run in (0..count).map(|c| cells.cell(c)).filter(|r| !r.is_empty()) {
-        let sum = run.iter().fold(Vec3::ZERO, |s, v| s + body.positions[*v as usize]);
-        for v in run {
-            merged_as[*v as usize] = positions.len() as u32;
+    let mut keys: Vec<u64> =
+        (0..n).into_par_iter().filter(|&v| used[v]).map(|v| cell_of(body.positions[v]) << 32 | v as u64).collect();
+    keys.par_sort_unstable();
+    let vertex = |k: u64| (k & 0xffff_ffff) as usize;
+    // Where each cell's run of keys starts.
+    let starts: Vec<usize> =
+        (0..keys.len()).into_par_iter().filter(|&i| i == 0 || keys[i] >> 32 != keys[i - 1] >> 32).collect();
+    let run = |r: usize| starts[r]..starts.get(r + 1).copied().unwrap_or(keys.len());
+    let (positions, influences): (Vec<Vec3>, Vec<Influences>) = (0..starts.len())
+        .into_par_iter()
+        .map(|r| {
+            let keys = &keys[run(r)];
+            let sum = keys.iter().fold(Vec3::ZERO, |s, &k| s + body.positions[vertex(k)]);
+            (sum / keys.len() as f32, body.influences[vertex(keys[0])])
+        })
+        .unzip();
+    let mut merged_as = vec![u32::MAX; n];
+    for r in 0..starts.len() {
+        for &k in &keys[run(r)] {
+            merged_as[vertex(k)] = r as u32;
         }
-        positions.push(sum / run.len() as f32);
-        influences.push(body.influences[run[0] as usize]);
     }
     let triangles = body
         .triangles
