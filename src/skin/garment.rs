@@ -102,9 +102,12 @@ pub fn weigh(body: &BodySurface<'_>, positions: &[Vec3], triangles: &[[u32; 3]],
     let limit = MATCH_DISTANCE * stature_m;
     // Only the body's triangles within reach of the garment can be matched.
     let (lo, hi) = bounds(positions.iter().copied());
-    let tree = TriangleTree::within(body.positions, body.triangles, lo - limit, hi + limit);
-    let body_normals = vertex_normals(body.positions, body.triangles);
-    let garment_normals = vertex_normals(positions, triangles);
+    // The normals (one pass over the triangles each) beside the tree, which leaves a thread
+    // idle part of the time.
+    let (tree, (body_normals, garment_normals)) = rayon::join(
+        || TriangleTree::within(body.positions, body.triangles, lo - limit, hi + limit),
+        || (vertex_normals(body.positions, body.triangles), vertex_normals(positions, triangles)),
+    );
     // Per vertex: the closest body point within reach (for the fall-back too), and whether
     // the normals agree there.
     let found: Vec<Option<(Closest, bool)>> = tree
@@ -122,9 +125,9 @@ pub fn weigh(body: &BodySurface<'_>, positions: &[Vec3], triangles: &[[u32; 3]],
             Some((c, body_normal.dot(n).abs() >= MATCH_NORMAL_COS))
         })
         .collect();
-    let matched: Vec<bool> = found.iter().map(|f| f.is_some_and(|f| f.1)).collect();
+    let matched: Vec<bool> = found.par_iter().map(|f| f.is_some_and(|f| f.1)).collect();
     let mut influences: Vec<Influences> = found
-        .iter()
+        .par_iter()
         .zip(&matched)
         .map(|(f, &m)| match f {
             Some((c, _)) if m => influences_at(body, c),
