@@ -23,7 +23,7 @@ const RAY_OFFSET: Vec2 = Vec2::new(1.234_567e-6, 2.345_678e-6);
 /// The crossings of the surface of `triangles` (indices into `positions`, counter-clockwise
 /// seen from outside) by the rays from each of `points` along +z and along -z.
 pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Vec<Crossings> {
-    let rays: Vec<Vec2> = points.iter().map(|p| Vec2::new(p.x, p.y) + RAY_OFFSET).collect();
+    let rays: Vec<Vec2> = points.par_iter().map(|p| Vec2::new(p.x, p.y) + RAY_OFFSET).collect();
     let Some(grid) = Columns::over(&rays, points) else { return vec![Crossings::default(); points.len()] };
     let slots = few_rays_slots(&rays, positions, triangles.len());
     // A few runs of triangles per thread, each counting into its own crossings, kept in the
@@ -125,7 +125,7 @@ pub fn points_inside_by_parity(positions: &[Vec3], triangles: &[[u32; 3]], point
 }
 
 /// Columns over the points' box per point.
-const COLUMNS_PER_POINT: f32 = 8.0;
+const COLUMNS_PER_POINT: f32 = 2.0;
 
 /// The points binned into columns over their footprint, [`COLUMNS_PER_POINT`], and stored
 /// column after column (x fastest), so that the points of a run of columns lie side by side.
@@ -146,16 +146,22 @@ struct Columns {
 impl Columns {
     /// `None` for no points.
     fn over(rays: &[Vec2], points: &[Vec3]) -> Option<Columns> {
+        let empty = || (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
         let (lo, hi) = rays
-            .iter()
-            .fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), r| (lo.min(*r), hi.max(*r)));
+            .par_iter()
+            .fold(empty, |(lo, hi), r| (lo.min(*r), hi.max(*r)))
+            .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)));
         if !(lo.x <= hi.x && lo.y <= hi.y) {
             return None;
         }
         let extent = (hi - lo).max(Vec2::splat(1e-6));
-        // About one point in eight columns over the box, and at most 2^22 columns: the points
+        // About one point in two columns over the box, and at most 2^22 columns: the points
         // of a garment crowd where it is seen edge-on (the sides of a leg), and so do the
-        // body's triangles; a triangle meets the points of a run of columns at once.
+        // body's triangles; a triangle meets the points of a run of columns at once. A pass
+        // over a million-triangle body takes as long with eight columns a point, and a
+        // coarser body (`dress::proxy`, tested at every dressing pose) less with two: the
+        // columns cost less to set up (the bench's 100k trouser vertices against 65k
+        // triangles: 4.1 ms a test against 5.8 ms with eight).
         // Columns four times as tall as wide: a triangle costs a run per row it covers.
         let side = (extent.x * extent.y / (rays.len() as f32 * COLUMNS_PER_POINT).max(1.0))
             .sqrt()
@@ -167,14 +173,17 @@ impl Columns {
             let c = ((r - lo) / cell).as_uvec2();
             (c.y as usize).min(dims[1] - 1) * dims[0] + (c.x as usize).min(dims[0] - 1)
         };
-        let bins = Bins::new(dims[0] * dims[1], |f| rays.iter().enumerate().for_each(|(i, r)| f(i as u32, at(*r))));
+        // Each point's column found on all threads, then binned in one pass (twice over).
+        let columns: Vec<u32> = rays.par_iter().map(|r| at(*r) as u32).collect();
+        let bins =
+            Bins::new(dims[0] * dims[1], |f| columns.iter().enumerate().for_each(|(i, &c)| f(i as u32, c as usize)));
         Some(Columns {
             lo,
             hi,
             per_cell: 1.0 / cell,
             dims,
-            rays: bins.items.iter().map(|&i| rays[i as usize]).collect(),
-            z: bins.items.iter().map(|&i| points[i as usize].z).collect(),
+            rays: bins.items.par_iter().map(|&i| rays[i as usize]).collect(),
+            z: bins.items.par_iter().map(|&i| points[i as usize].z).collect(),
             bins,
         })
     }
