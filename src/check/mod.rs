@@ -198,10 +198,10 @@ pub fn read(path: &Path) -> Result<Model> {
             }
             // The glTF rules a skinned primitive must keep; a file that breaks them is not one
             // the check can judge.
-            if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            if let Some(i) = positions.par_iter().position_first(|p| !p.is_finite()) {
                 return Err(bad(path, "finite positions", format!("{} at vertex {i} of {name}", positions[i])));
             }
-            if let Some((i, w)) = weights.iter().enumerate().find(|(_, w)| {
+            if let Some((i, w)) = weights.par_iter().enumerate().find_first(|(_, w)| {
                 let sum: f32 = w.iter().sum();
                 !w.iter().all(|x| x.is_finite() && *x >= 0.0) || (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE
             }) {
@@ -212,7 +212,7 @@ pub fn read(path: &Path) -> Result<Model> {
                 return Err(bad(path, "a skin with joints", format!("none in the skin of {name}")));
             }
             if let Some((i, j)) =
-                joints.iter().enumerate().find(|(_, j)| j.iter().any(|&k| usize::from(k) >= joint_count))
+                joints.par_iter().enumerate().find_first(|(_, j)| j.iter().any(|&k| usize::from(k) >= joint_count))
             {
                 return Err(bad(
                     path,

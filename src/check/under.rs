@@ -54,12 +54,12 @@ impl SkinUnder {
 
     /// The skin under none of `count` vertices yet: [`SkinUnder::find`] looks for it.
     pub fn unknown(body: &[Vec3], surface: &[[u32; 3]], count: usize) -> SkinUnder {
-        let (lo, hi) = bounds(surface.iter().flatten().map(|&v| body[v as usize]));
-        SkinUnder {
-            markers: vec![None; count],
-            known: vec![false; count],
-            reach: REACH_FRACTION * (hi.y - lo.y).max(0.0),
-        }
+        let (lo, hi) = surface
+            .par_iter()
+            .flat_map_iter(|t| t.iter().map(|&v| body[v as usize].y))
+            .fold(|| (f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)))
+            .reduce(|| (f32::INFINITY, f32::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        SkinUnder { markers: vec![None; count], known: vec![false; count], reach: REACH_FRACTION * (hi - lo).max(0.0) }
     }
 
     /// Looks for the skin under those of `vertices` (of `garment`, rest positions) not yet
@@ -102,7 +102,8 @@ impl SkinUnder {
         garment: &[Vec3],
         closest: &[Option<Closest>],
     ) -> SkinUnder {
-        let markers = garment.iter().zip(closest).map(|(&p, c)| Some(marker(body, surface, p, c.as_ref()?))).collect();
+        let markers =
+            garment.par_iter().zip(closest).map(|(&p, c)| Some(marker(body, surface, p, c.as_ref()?))).collect();
         SkinUnder { markers, known: vec![true; garment.len()], reach: f32::INFINITY }
     }
 

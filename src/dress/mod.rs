@@ -394,6 +394,7 @@ impl<'a> OwnSkin<'a> {
     fn new(positions: &[Vec3], weights: &garment::GarmentWeights, body: &'a BodySurface<'a>) -> OwnSkin<'a> {
         let corners = |c: &garment::Closest| body.triangles[c.triangle as usize].map(|v| body.positions[v as usize]);
         let front_of = (0..positions.len())
+            .into_par_iter()
             .map(|v| weights.closest[v].filter(|c| weights.matched[v] && side(positions[v], c, corners(c)) > 0.0))
             .collect();
         OwnSkin { body, front_of }
