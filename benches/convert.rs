@@ -2,8 +2,9 @@
 //! (`$BVH2GLTF_CORPUS/motions/biovision_boxing_toes.bvh`; without the corpus a generated
 //! 30-second dance). Prints each stage's time beside the time `tobj` alone takes to load the
 //! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
-//! `cargo bench --bench convert`. Both sides are the best of three runs, each conversion
-//! writing a new output file. Targets: the whole conversion within 3 times the `tobj` load,
+//! `cargo bench --bench convert`. Both sides are the best of five rounds, each round loading
+//! with `tobj` and then converting, so that the two meet the same load on the machine; each
+//! conversion writes a new output file. Targets: the whole conversion within 3 times the `tobj` load,
 //! the weights stage within half of it; peak heap within 3 times the output file. After it,
 //! the motion stages once (`--feet lock --max-error-mm 1`), with the time of locking the feet
 //! and of reducing the keys. Then the same body dressed in generated trousers of 100k
@@ -42,7 +43,10 @@ fn main() {
             p
         }
     };
-    let (tobj_ms, tobj_peak) = tobj_best(&[&scan]);
+    let out = tmp.join("out.glb");
+    let options = Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() };
+    let ((tobj_ms, tobj_peak), (total_ms, done, stage_peaks, base)) = rounds(&[&scan], &options);
+    report(&scan, &bvh, &out, tobj_ms, tobj_peak, total_ms, &done, &stage_peaks, base);
     // The same body as binary PLY, read by the crate's reader.
     let ply = tmp.join("body.ply");
     std::fs::write(&ply, binary_ply(&generate(&params))).unwrap();
@@ -57,10 +61,6 @@ fn main() {
          (target <= 1)",
         ply_ms / tobj_ms
     );
-    let out = tmp.join("out.glb");
-    let options = Options { scan: scan.clone(), bvh: bvh.clone(), out: out.clone(), ..Options::default() };
-    let (total_ms, done, stage_peaks, base) = best_of_three(&options);
-    report(&scan, &bvh, &out, tobj_ms, tobj_peak, total_ms, &done, &stage_peaks, base);
     // The motion stages on the same body and motion, once: feet locked and keys reduced to
     // 1 mm (the check then compares every frame time).
     let edited = Options { feet: bvh2gltf::convert::Feet::Lock, max_error_mm: Some(1.0), ..options.clone() };
@@ -90,9 +90,8 @@ fn main() {
         let garment = tmp.join("trousers.obj");
         std::fs::write(&garment, to_obj_named(&trousers(&params, garment_vertices), &Frame::IDENTITY, "trousers"))
             .unwrap();
-        let (both_ms, both_peak) = tobj_best(&[&scan, &garment]);
         let dressed = Options { garments: vec![garment.clone()], ..options };
-        let (dressed_ms, done, stage_peaks, base) = best_of_three(&dressed);
+        let ((both_ms, both_peak), (dressed_ms, done, stage_peaks, base)) = rounds(&[&scan, &garment], &dressed);
         println!(
             "dressed in {} ({} garment vertices), against tobj loading both files:",
             garment.display(),
@@ -122,54 +121,55 @@ fn binary_ply(body: &bvh2gltf::synth::body::Body) -> Vec<u8> {
     out
 }
 
-/// The best of three `tobj` loads of all `files`, milliseconds, and the peak heap above what
-/// was live before them, bytes.
-fn tobj_best(files: &[&PathBuf]) -> (f64, usize) {
-    let base = LIVE.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
-    let options = tobj::LoadOptions { triangulate: true, ..Default::default() };
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let start = Instant::now();
-        for f in files {
-            drop(tobj::load_obj(f, &options).unwrap());
-        }
-        best = best.min(start.elapsed().as_secs_f64() * 1e3);
-    }
-    (best, PEAK.load(Ordering::Relaxed) - base)
-}
-
 /// (total ms, the conversion, each stage's peak, the heap before it)
 type Run = (f64, bvh2gltf::convert::Conversion, Vec<(String, usize)>, usize);
 
-/// The best of three conversions, as the baseline is the best of three loads (the machine is
-/// shared); the peaks are those of the best run.
-fn best_of_three(options: &Options) -> Run {
+/// Rounds of the baseline and the conversion in turn, so that both meet the same machine
+/// (it is shared, and its load drifts over a run): each round loads all `files` through
+/// `tobj`, then converts. Returns the best load (ms, and the peak heap above what was live
+/// before it, bytes) and the best conversion, with that run's peaks.
+fn rounds(files: &[&PathBuf], options: &Options) -> ((f64, usize), Run) {
+    const ROUNDS: usize = 5;
+    let load_options = tobj::LoadOptions { triangulate: true, ..Default::default() };
+    let mut load = (f64::INFINITY, 0);
     let mut best: Option<Run> = None;
-    for _ in 0..3 {
-        // Each run writes a new file, as a first conversion does: replacing the last run's
-        // output would add the filesystem's freeing of it (some 50 ms for 71 MB here).
-        let _ = std::fs::remove_file(&options.out);
+    for _ in 0..ROUNDS {
         let base = LIVE.load(Ordering::Relaxed);
         PEAK.store(base, Ordering::Relaxed);
         let start = Instant::now();
-        // The peak of each stage, read when the next one starts.
-        let mut stage_peaks: Vec<(String, usize)> = Vec::new();
-        let mut current = String::from("start");
-        let done = convert_with_progress(options, &mut |stage| {
-            stage_peaks.push((
-                std::mem::replace(&mut current, stage.to_owned()),
-                PEAK.swap(LIVE.load(Ordering::Relaxed), Ordering::Relaxed),
-            ));
-        })
-        .unwrap();
-        stage_peaks.push((current, PEAK.load(Ordering::Relaxed)));
-        let total_ms = start.elapsed().as_secs_f64() * 1e3;
-        if best.as_ref().is_none_or(|b| total_ms < b.0) {
-            best = Some((total_ms, done, stage_peaks, base));
+        for f in files {
+            drop(tobj::load_obj(f, &load_options).unwrap());
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        load = (load.0.min(ms), load.1.max(PEAK.load(Ordering::Relaxed) - base));
+        let run = convert_once(options);
+        if best.as_ref().is_none_or(|b| run.0 < b.0) {
+            best = Some(run);
         }
     }
-    best.unwrap()
+    (load, best.unwrap())
+}
+
+/// One conversion, timed, with the peak heap of each stage.
+fn convert_once(options: &Options) -> Run {
+    // Each run writes a new file, as a first conversion does: replacing the last run's
+    // output would add the filesystem's freeing of it (some 50 ms for 71 MB here).
+    let _ = std::fs::remove_file(&options.out);
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let start = Instant::now();
+    // The peak of each stage, read when the next one starts.
+    let mut stage_peaks: Vec<(String, usize)> = Vec::new();
+    let mut current = String::from("start");
+    let done = convert_with_progress(options, &mut |stage| {
+        stage_peaks.push((
+            std::mem::replace(&mut current, stage.to_owned()),
+            PEAK.swap(LIVE.load(Ordering::Relaxed), Ordering::Relaxed),
+        ));
+    })
+    .unwrap();
+    stage_peaks.push((current, PEAK.load(Ordering::Relaxed)));
+    (start.elapsed().as_secs_f64() * 1e3, done, stage_peaks, base)
 }
 
 #[allow(clippy::too_many_arguments)]
