@@ -201,19 +201,35 @@ fn join(segments: &[(Vec2, Vec2)], ends: &[(u64, u64)]) -> Vec<Contour> {
 pub fn horizontal(positions: &[Vec3], weld: &[u32], triangles: &[[u32; 3]], ys: &[f32]) -> Vec<Section> {
     let (Some(&first), Some(&last)) = (ys.first(), ys.last()) else { return Vec::new() };
     let step = if ys.len() > 1 { (last - first) / (ys.len() - 1) as f32 } else { 1.0 };
-    let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); ys.len()];
-    for (t, tri) in triangles.iter().enumerate() {
-        let y = tri.map(|i| positions[i as usize].y);
-        let (lo, hi) = (y[0].min(y[1]).min(y[2]), y[0].max(y[1]).max(y[2]));
-        let to = ((hi - first) / step).floor();
-        if to < 0.0 {
-            continue;
+    // Each slice's triangles, in order: each half of the triangles bucketed on a thread of
+    // its own, then each slice's two lists joined.
+    let bucketed = |from_triangle: usize, triangles: &[[u32; 3]]| {
+        let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); ys.len()];
+        for (t, tri) in (from_triangle..).zip(triangles) {
+            let y = tri.map(|i| positions[i as usize].y);
+            let (lo, hi) = (y[0].min(y[1]).min(y[2]), y[0].max(y[1]).max(y[2]));
+            let to = ((hi - first) / step).floor();
+            if to < 0.0 {
+                continue;
+            }
+            let from = ((lo - first) / step).ceil().max(0.0) as usize;
+            for bucket in buckets.iter_mut().take(to as usize + 1).skip(from) {
+                bucket.push(t as u32);
+            }
         }
-        let from = ((lo - first) / step).ceil().max(0.0) as usize;
-        for bucket in buckets.iter_mut().take(to as usize + 1).skip(from) {
-            bucket.push(t as u32);
-        }
-    }
+        buckets
+    };
+    let half = triangles.len() / 2;
+    let (first_half, second_half) =
+        rayon::join(|| bucketed(0, &triangles[..half]), || bucketed(half, &triangles[half..]));
+    let buckets: Vec<Vec<u32>> = first_half
+        .into_par_iter()
+        .zip(second_half)
+        .map(|(mut a, b)| {
+            a.extend(b);
+            a
+        })
+        .collect();
     ys.par_iter()
         .zip(buckets.par_iter())
         .map(|(&y, bucket)| {
