@@ -5,6 +5,7 @@
 //! joints both in scene space (metres, +Y up, facing +Z, feet on y = 0) and in the file's
 //! own coordinates and units.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -160,10 +161,19 @@ fn given_units_warning(orientation: &orient::Orientation) -> Option<String> {
 pub fn survey_mesh(mesh: &BodyMesh, path: &Path, given: Given) -> Result<(Body, Survey)> {
     let body_error = |problem: Mismatch| Error::Body { path: path.into(), problem };
     let comps = find_components(mesh);
-    let body_points: Vec<Vec3> =
-        mesh.positions.par_iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect();
-    let body_triangles: Vec<[u32; 3]> =
-        mesh.triangles.par_iter().filter(|t| comps.of_vertex[t[0] as usize] == 0).copied().collect();
+    // The body's piece: the whole mesh when it is one piece (most scans), copied out of it
+    // only when it is not.
+    let one_piece = comps.pieces.len() == 1;
+    let body_points: Cow<'_, [Vec3]> = if one_piece && comps.of_vertex.par_iter().all(|c| *c == 0) {
+        Cow::Borrowed(&mesh.positions)
+    } else {
+        mesh.positions.par_iter().zip(&comps.of_vertex).filter(|(_, c)| **c == 0).map(|(p, _)| *p).collect()
+    };
+    let body_triangles: Cow<'_, [[u32; 3]]> = if one_piece {
+        Cow::Borrowed(&mesh.triangles)
+    } else {
+        mesh.triangles.par_iter().filter(|t| comps.of_vertex[t[0] as usize] == 0).copied().collect()
+    };
     let surface = orient::Surface { positions: &mesh.positions, weld: &comps.weld, triangles: &body_triangles };
     let orientation = orient::orient(&surface, &body_points, given).map_err(body_error)?;
     let frame = Frame::new(orientation.up, orientation.front, orientation.units, &body_points);
