@@ -117,10 +117,17 @@ pub fn dress(
     if garments.is_empty() {
         return (meshes, reports);
     }
-    let proxy = Proxy::new(body, poses);
+    let weigh = |g: &Garment| {
+        let scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
+        let weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
+        (scene, weights)
+    };
+    // The proxy beside the first garment's weights: neither needs the other, and each
+    // leaves a thread idle part of the time.
+    let (proxy, first) = rayon::join(|| Proxy::new(body, poses), || weigh(&garments[0]));
+    let mut first = Some(first);
     for g in garments {
-        let mut scene: Vec<Vec3> = g.mesh.positions.iter().map(|p| frame.scene_from_file(*p)).collect();
-        let mut weights = garment::weigh(body, &scene, &g.mesh.triangles, stature_m);
+        let (mut scene, mut weights) = first.take().unwrap_or_else(|| weigh(g));
         if let Some(w) = few_matched(weights.matched_count(), scene.len(), stature_m) {
             warnings.push(format!("{}: {w}", g.path.display()));
         }
