@@ -143,8 +143,10 @@ pub fn dress(
             // Every vertex takes part, whatever its edges' length (any edge over a micrometre).
             edges::smooth(&mut weights.influences, &scene, &weld, &g.mesh.triangles, Reach { voxel: 1e-6, ..reach });
         }
+        // Those kept out and measured: the clusters' representatives, or every vertex.
+        let watched = if clusters.cell.is_some() { clusters.reps.clone() } else { (0..scene.len()).collect() };
         // Keeping out does not change which skin each vertex was matched to.
-        let own_skin = OwnSkin::new(&scene, &weights, body);
+        let own_skin = OwnSkin::new(&scene, &watched, &weights, body);
         // Every copy of a position as one: its neighbours, and the garment's own normals.
         let welded: Vec<[u32; 3]> =
             g.mesh.triangles.iter().map(|t| t.map(|v| weld.get(v as usize).copied().unwrap_or(v))).collect();
@@ -163,7 +165,6 @@ pub fn dress(
             let chosen = clusters.spread(&lifts, scene.len());
             lift::apply(&chosen, &mut scene, &normals, &weld, &neighbours, &welded, &weights, body, &proxy, poses)
         };
-        let watched = if clusters.cell.is_some() { clusters.reps.clone() } else { (0..scene.len()).collect() };
         let under_own_skin_worst = under_own_skin(&scene, &watched, &weights, &own_skin, poses);
         let texture = export::mesh::texture(&g.mesh, &g.path, warnings);
         let matched = weights.matched_count();
@@ -224,7 +225,7 @@ fn keep_outside(
     weights: &garment::GarmentWeights,
     body: &BodySurface<'_>,
     proxy: &Proxy,
-    own_skin: &OwnSkin<'_>,
+    own_skin: &OwnSkin,
     poses: &[Vec<Mat4>],
     sample: &[usize],
 ) -> (Vec<(usize, Choice)>, StillInside) {
@@ -236,12 +237,11 @@ fn keep_outside(
         sample.iter().zip(inside_at_rest).filter(|(_, inside)| !inside).map(|(v, _)| *v).collect();
     let mut pushed = vec![false; watched.len()];
     for (skinning, surface) in poses.iter().zip(&proxy.posed) {
-        let corner = posed_corner(body, skinning);
         let moved: Vec<(Vec3, bool)> = watched
             .par_iter()
             .map(|&v| {
                 let p = weights.influences[v].skin_point(positions[v], skinning);
-                (p, own_skin.posed(v, &corner).is_some_and(|skin| skin.behind(p)))
+                (p, own_skin.posed(v, skinning).is_some_and(|skin| skin.behind(p)))
             })
             .collect();
         let points: Vec<Vec3> = moved.iter().map(|m| m.0).collect();
@@ -376,12 +376,25 @@ fn posed_corner<'a>(body: &'a BodySurface<'a>, skinning: &'a [Mat4]) -> impl Fn(
     move |k| body.influences[k as usize].skin_point(body.positions[k as usize], skinning)
 }
 
-/// The skin each matched garment vertex was matched to, where the vertex lay in front of it
-/// at rest: a vertex that passes behind it in motion lets the skin show through.
-struct OwnSkin<'a> {
-    body: &'a BodySurface<'a>,
-    /// Per vertex, its matched point if it lay in front of it at rest.
-    front_of: Vec<Option<garment::Closest>>,
+/// The skin each watched garment vertex was matched to, where the vertex lay in front of it
+/// at rest: a vertex that passes behind it in motion lets the skin show through. Each skin's
+/// corners are gathered once with their influences: posed at every dressing pose, they are
+/// read from this short list rather than from the body's million vertices, where each corner
+/// is a cache miss (10k watched vertices at 17 poses: 74 ms before).
+struct OwnSkin {
+    /// Per garment vertex, its place in `skins`; [`NO_SKIN`] if it has none (it was not
+    /// watched or not matched, or lay behind its skin at rest).
+    slot: Vec<u32>,
+    skins: Vec<RestSkin>,
+}
+
+/// No skin of its own, in [`OwnSkin::slot`].
+const NO_SKIN: u32 = u32::MAX;
+
+/// A matched point at rest, and its triangle's corners with their influences.
+struct RestSkin {
+    closest: garment::Closest,
+    corners: [(Vec3, Influences); 3],
 }
 
 /// A garment vertex's own skin at a pose: its matched point and that triangle's corners.
@@ -397,21 +410,45 @@ impl PosedSkin {
     }
 }
 
-impl<'a> OwnSkin<'a> {
-    fn new(positions: &[Vec3], weights: &garment::GarmentWeights, body: &'a BodySurface<'a>) -> OwnSkin<'a> {
+impl OwnSkin {
+    /// The own skins of `watched` (vertices of the garment at `positions`, at rest).
+    fn new(
+        positions: &[Vec3],
+        watched: &[usize],
+        weights: &garment::GarmentWeights,
+        body: &BodySurface<'_>,
+    ) -> OwnSkin {
         let corners = |c: &garment::Closest| body.triangles[c.triangle as usize].map(|v| body.positions[v as usize]);
-        let front_of = (0..positions.len())
-            .into_par_iter()
-            .map(|v| weights.closest[v].filter(|c| weights.matched[v] && side(positions[v], c, corners(c)) > 0.0))
+        let found: Vec<Option<RestSkin>> = watched
+            .par_iter()
+            .map(|&v| {
+                let closest =
+                    weights.closest[v].filter(|c| weights.matched[v] && side(positions[v], c, corners(c)) > 0.0)?;
+                let corners = body.triangles[closest.triangle as usize]
+                    .map(|k| (body.positions[k as usize], body.influences[k as usize]));
+                Some(RestSkin { closest, corners })
+            })
             .collect();
-        OwnSkin { body, front_of }
+        let mut slot = vec![NO_SKIN; positions.len()];
+        let mut skins = Vec::new();
+        for (&v, skin) in watched.iter().zip(found) {
+            if let Some(skin) = skin {
+                slot[v] = skins.len() as u32;
+                skins.push(skin);
+            }
+        }
+        OwnSkin { slot, skins }
     }
 
-    /// Vertex `v`'s own skin, the body's vertex `k` being at `corner(k)`; `None` if it has
-    /// none (it was not matched, or lay behind its skin at rest).
-    fn posed(&self, v: usize, corner: impl Fn(u32) -> Vec3) -> Option<PosedSkin> {
-        let closest = self.front_of[v]?;
-        Some(PosedSkin { closest, corners: self.body.triangles[closest.triangle as usize].map(corner) })
+    /// Whether vertex `v` has a skin of its own.
+    fn has(&self, v: usize) -> bool {
+        self.slot[v] != NO_SKIN
+    }
+
+    /// Vertex `v`'s own skin posed by `skinning`; `None` if it has none.
+    fn posed(&self, v: usize, skinning: &[Mat4]) -> Option<PosedSkin> {
+        let skin = self.skins.get(self.slot[v] as usize)?;
+        Some(PosedSkin { closest: skin.closest, corners: skin.corners.map(|(p, inf)| inf.skin_point(p, skinning)) })
     }
 }
 
@@ -427,7 +464,7 @@ fn count_fates(
     proxy: &Proxy,
     surface: &[Vec3],
     under: &SkinUnder,
-    own_skin: &OwnSkin<'_>,
+    own_skin: &OwnSkin,
     skinning: &[Mat4],
     options: &[(usize, Vec<(Choice, Influences)>)],
     counts: &mut [Vec<[usize; 3]>],
@@ -437,7 +474,7 @@ fn count_fates(
     let moved: Vec<(Vec3, bool)> = options
         .par_iter()
         .flat_map_iter(|(v, opts)| {
-            let skin = own_skin.posed(*v, &corner);
+            let skin = own_skin.posed(*v, skinning);
             opts.iter().map(move |(_, inf)| {
                 let p = inf.skin_point(positions[*v], skinning);
                 (p, skin.as_ref().is_some_and(|s| s.behind(p)))
@@ -480,18 +517,17 @@ fn under_own_skin(
     positions: &[Vec3],
     vertices: &[usize],
     weights: &garment::GarmentWeights,
-    own_skin: &OwnSkin<'_>,
+    own_skin: &OwnSkin,
     poses: &[Vec<Mat4>],
 ) -> f32 {
-    let watched: Vec<usize> = vertices.iter().copied().filter(|&v| own_skin.front_of[v].is_some()).collect();
+    let watched: Vec<usize> = vertices.iter().copied().filter(|&v| own_skin.has(v)).collect();
     let mut worst = 0.0f32;
     for skinning in poses {
-        let corner = posed_corner(own_skin.body, skinning);
         let under = watched
             .par_iter()
             .filter(|&&v| {
                 let p = weights.influences[v].skin_point(positions[v], skinning);
-                own_skin.posed(v, &corner).is_some_and(|skin| skin.behind(p))
+                own_skin.posed(v, skinning).is_some_and(|skin| skin.behind(p))
             })
             .count();
         worst = worst.max(under as f32 / watched.len().max(1) as f32);
