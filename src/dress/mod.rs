@@ -229,7 +229,6 @@ fn keep_outside(
     poses: &[Vec<Mat4>],
     sample: &[usize],
 ) -> (Vec<(usize, Choice)>, StillInside) {
-    let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest);
     let at_rest: Vec<Vec3> = sample.iter().map(|&v| positions[v]).collect();
     let inside_at_rest = points_inside_by_parity(&proxy.positions, &proxy.triangles, &at_rest);
     // First the vertices some pose pushes inside, or behind their skin, with their own weights.
@@ -260,6 +259,12 @@ fn keep_outside(
     if options.is_empty() {
         return (Vec::new(), Vec::new());
     }
+    // The skin under those vertices only: no other is asked for.
+    let mut asked: Vec<Option<garment::Closest>> = vec![None; positions.len()];
+    for (v, _) in &options {
+        asked[*v] = weights.closest[*v];
+    }
+    let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &asked);
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     // And per pose, whether each option (in order) is inside.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
