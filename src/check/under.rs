@@ -94,16 +94,22 @@ impl SkinUnder {
         }
     }
 
-    /// The skin under each of `garment` from its closest point of `surface` (`None` for
-    /// none within reach), as [`SkinUnder::new`] finds them.
+    /// The skin under each of `vertices` (of `garment`) from its closest point of `surface`
+    /// (`closest`, per vertex of `garment`; `None` for none within reach), as
+    /// [`SkinUnder::new`] finds them. The other vertices have none, and are not looked for.
     pub fn from_closest(
         body: &[Vec3],
         surface: &[[u32; 3]],
         garment: &[Vec3],
         closest: &[Option<Closest>],
+        vertices: &[usize],
     ) -> SkinUnder {
-        let markers =
-            garment.par_iter().zip(closest).map(|(&p, c)| Some(marker(body, surface, p, c.as_ref()?))).collect();
+        let found: Vec<Option<Marker>> =
+            vertices.par_iter().map(|&v| Some(marker(body, surface, garment[v], closest[v].as_ref()?))).collect();
+        let mut markers = vec![None; garment.len()];
+        for (&v, m) in vertices.iter().zip(found) {
+            markers[v] = m;
+        }
         SkinUnder { markers, known: vec![true; garment.len()], reach: f32::INFINITY }
     }
 

@@ -260,11 +260,8 @@ fn keep_outside(
         return (Vec::new(), Vec::new());
     }
     // The skin under those vertices only: no other is asked for.
-    let mut asked: Vec<Option<garment::Closest>> = vec![None; positions.len()];
-    for (v, _) in &options {
-        asked[*v] = weights.closest[*v];
-    }
-    let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &asked);
+    let asked: Vec<usize> = options.iter().map(|(v, _)| *v).collect();
+    let under = SkinUnder::from_closest(body.positions, body.triangles, positions, &weights.closest, &asked);
     // Per option, the poses it leaves its skin at, passes behind it at, and is inside at.
     // And per pose, whether each option (in order) is inside.
     let mut counts: Vec<Vec<[usize; 3]>> = options.iter().map(|o| vec![[0; 3]; o.1.len()]).collect();
@@ -423,15 +420,13 @@ impl OwnSkin {
         weights: &garment::GarmentWeights,
         body: &BodySurface<'_>,
     ) -> OwnSkin {
-        let corners = |c: &garment::Closest| body.triangles[c.triangle as usize].map(|v| body.positions[v as usize]);
         let found: Vec<Option<RestSkin>> = watched
             .par_iter()
             .map(|&v| {
-                let closest =
-                    weights.closest[v].filter(|c| weights.matched[v] && side(positions[v], c, corners(c)) > 0.0)?;
+                let closest = weights.closest[v].filter(|_| weights.matched[v])?;
                 let corners = body.triangles[closest.triangle as usize]
                     .map(|k| (body.positions[k as usize], body.influences[k as usize]));
-                Some(RestSkin { closest, corners })
+                (side(positions[v], &closest, corners.map(|c| c.0)) > 0.0).then_some(RestSkin { closest, corners })
             })
             .collect();
         let mut slot = vec![NO_SKIN; positions.len()];
