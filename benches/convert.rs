@@ -4,12 +4,12 @@
 //! same OBJ (the baseline, in the same run), and the peak heap beside the output's size.
 //! `cargo bench --bench convert`. Both sides are the best of five rounds, each round loading
 //! with `tobj` and then converting, so that the two meet the same load on the machine; each
-//! conversion writes a new output file. Targets: the whole conversion within 3 times the `tobj` load,
-//! the weights stage within half of it; peak heap within 3 times the output file. After it,
-//! the motion stages once (`--feet lock --max-error-mm 1`), with the time of locking the feet
-//! and of reducing the keys. Then the same body dressed in generated trousers of 100k
-//! vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both files, stage by
-//! stage with the peak heap as for the body: the same 3x time target.
+//! conversion writes a new output file. Targets: the whole conversion within 3 times the
+//! `tobj` load, the weights stage within half of it; peak heap within 3 times the output
+//! file. After it, the motion stages once (`--feet lock --max-error-mm 1`), with the time of
+//! locking the feet and of reducing the keys. Then the same body dressed in generated
+//! trousers of 100k vertices (`BVH2GLTF_BENCH_GARMENT_VERTICES`), against `tobj` loading both
+//! files, stage by stage with the peak heap as for the body: the same 3x time target.
 
 // A benchmark stops at the first failure, with the reason.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
