@@ -53,10 +53,11 @@ pub fn crossings(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) ->
                     for ((q, z), count) in
                         grid.rays[span.clone()].iter().zip(&grid.z[span.clone()]).zip(&mut counts[span])
                     {
-                        if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
-                            continue;
-                        }
-                        if let Some(at) = flat.crossing(*q) {
+                        // The box without branching: it and the triangle's first test are
+                        // one branch a point, which a run of points mostly outside
+                        // mispredicts less than five.
+                        let in_box = (q.x >= lo.x) & (q.x <= hi.x) & (q.y >= lo.y) & (q.y <= hi.y);
+                        if let Some(at) = flat.crossing_if(*q, in_box) {
                             count.add(at > *z, facing);
                         }
                     }
@@ -257,10 +258,16 @@ impl Flat {
     }
 
     /// Where the line along z through `q` (x, y) crosses the triangle (its z there), if it
-    /// does.
-    fn crossing(&self, q: Vec2) -> Option<f32> {
-        let u = (self.b - q).perp_dot(self.c - q) / self.area;
-        let v = (self.c - q).perp_dot(self.a - q) / self.area;
+    /// does and `also` holds. Two of the barycentric coordinates are first told non-negative
+    /// by their signs against the area's, together with `also`, in one branch, and divided
+    /// only then.
+    fn crossing_if(&self, q: Vec2, also: bool) -> Option<f32> {
+        let (pu, pv) = ((self.b - q).perp_dot(self.c - q), (self.c - q).perp_dot(self.a - q));
+        let signs = if self.area > 0.0 { (pu >= 0.0) & (pv >= 0.0) } else { (pu <= 0.0) & (pv <= 0.0) };
+        if !(also & signs) {
+            return None;
+        }
+        let (u, v) = (pu / self.area, pv / self.area);
         let w = 1.0 - u - v;
         (u >= 0.0 && v >= 0.0 && w >= 0.0).then_some(u * self.z.x + v * self.z.y + w * self.z.z)
     }
@@ -364,7 +371,7 @@ mod tests {
                 .iter()
                 .filter_map(|t| {
                     let [a, b, c] = t.map(|v| positions[v as usize]);
-                    Flat::new(a, b, c).and_then(|f| f.crossing(q))
+                    Flat::new(a, b, c).and_then(|f| f.crossing_if(q, true))
                 })
                 .collect();
             let above = zs.iter().filter(|z| **z > p.z).count() as u32;

@@ -81,11 +81,13 @@ impl StrainReport {
 /// per edge.
 #[derive(Debug, Clone)]
 pub struct StrainMeter<'a> {
-    rest: &'a [Vec3],
     triangles: &'a [[u32; 3]],
     /// `targets[offsets[a]..offsets[a + 1]]`: the welded neighbours `b > a` of welded vertex `a`.
     offsets: Vec<u32>,
     targets: Vec<u32>,
+    /// Each edge's squared length at rest, in the order of `targets`: found once, not at
+    /// every frame (a read of the other end's rest position each, a cache miss).
+    rest_lengths: Vec<f32>,
     /// Per triangle, the squared doubled area it collapses below (0 for a triangle with no
     /// area at rest, which cannot).
     collapse_below: Vec<f32>,
@@ -160,11 +162,23 @@ impl<'a> StrainMeter<'a> {
     /// The meter of the mesh `rest` (positions as stored) and `triangles`.
     pub fn new(rest: &'a [Vec3], triangles: &'a [[u32; 3]]) -> StrainMeter<'a> {
         let (offsets, targets) = adjacency(&crate::weld::weld(rest), triangles);
+        let mut rest_lengths = vec![0.0f32; targets.len()];
+        rest_lengths.par_chunks_mut(1 << 14).enumerate().for_each(|(k, lengths)| {
+            let start = k << 14;
+            // The first vertex of edge `start`, then each edge's in turn.
+            let mut a = offsets.partition_point(|&o| o as usize <= start) - 1;
+            for (e, l0) in (start..).zip(lengths) {
+                while offsets[a + 1] as usize <= e {
+                    a += 1;
+                }
+                *l0 = rest[a].distance_squared(rest[targets[e] as usize]);
+            }
+        });
         StrainMeter {
-            rest,
             triangles,
             offsets,
             targets,
+            rest_lengths,
             collapse_below: triangles
                 .par_iter()
                 .map(|t| COLLAPSE_FRACTION * COLLAPSE_FRACTION * doubled_area_squared(rest, t))
@@ -186,9 +200,10 @@ impl<'a> StrainMeter<'a> {
     pub fn add(&mut self, posed: &[Vec3], time_secs: f32) {
         self.frames += 1;
         let bins = self.histogram.len();
-        let (rest, offsets, targets) = (self.rest, &self.offsets, &self.targets);
-        let chunk = (rest.len() / (4 * rayon::current_num_threads().max(1))).max(4096);
-        let vertices: Vec<usize> = (0..rest.len()).step_by(chunk).collect();
+        let (offsets, targets, rest_lengths) = (&self.offsets, &self.targets, &self.rest_lengths);
+        let vertices_count = offsets.len() - 1;
+        let chunk = (vertices_count / (4 * rayon::current_num_threads().max(1))).max(4096);
+        let vertices: Vec<usize> = (0..vertices_count).step_by(chunk).collect();
         let parts: Vec<(Vec<u32>, f32, u32)> = vertices
             .par_iter()
             .map(|&first| {
@@ -197,12 +212,12 @@ impl<'a> StrainMeter<'a> {
                 let (mut max, mut worst) = (0.0f32, 0u32);
                 // The highest bin counted: the merge reads no further.
                 let mut top = 0usize;
-                for a in first..(first + chunk).min(rest.len()) {
-                    let (rest_a, posed_a) = (rest[a], posed[a]);
-                    for &b in &targets[offsets[a] as usize..offsets[a + 1] as usize] {
+                for a in first..(first + chunk).min(vertices_count) {
+                    let posed_a = posed[a];
+                    let edges = offsets[a] as usize..offsets[a + 1] as usize;
+                    for (&b, &l0) in targets[edges.clone()].iter().zip(&rest_lengths[edges]) {
                         // |ln(l / l0)| = ln(q) / 2 with q = l^2 / l0^2 folded to >= 1: no
                         // square roots, and the logarithm only at the end, for the bins.
-                        let l0 = rest_a.distance_squared(rest[b as usize]);
                         if l0 <= 0.0 {
                             continue;
                         }
