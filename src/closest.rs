@@ -117,6 +117,8 @@ impl<'a> TriangleTree<'a> {
             })
             .collect();
         let (codes, order) = morton_order(&items);
+        // Freed before the corners are gathered: the two are the tree's largest temporaries.
+        drop(items);
         let leaf_corners: Vec<[Vec3; 3]> = order.par_iter().map(|&t| corners(&triangles[t as usize])).collect();
         let (wide, root) = if codes.is_empty() {
             (Vec::new(), Child { first: 0, count: 0 })

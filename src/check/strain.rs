@@ -162,18 +162,13 @@ impl<'a> StrainMeter<'a> {
     /// The meter of the mesh `rest` (positions as stored) and `triangles`.
     pub fn new(rest: &'a [Vec3], triangles: &'a [[u32; 3]]) -> StrainMeter<'a> {
         let (offsets, targets) = adjacency(&crate::weld::weld(rest), triangles);
-        let mut rest_lengths = vec![0.0f32; targets.len()];
-        rest_lengths.par_chunks_mut(1 << 14).enumerate().for_each(|(k, lengths)| {
-            let start = k << 14;
-            // The first vertex of edge `start`, then each edge's in turn.
-            let mut a = offsets.partition_point(|&o| o as usize <= start) - 1;
-            for (e, l0) in (start..).zip(lengths) {
-                while offsets[a + 1] as usize <= e {
-                    a += 1;
-                }
-                *l0 = rest[a].distance_squared(rest[targets[e] as usize]);
-            }
-        });
+        let rest_lengths = (0..rest.len())
+            .into_par_iter()
+            .flat_map_iter(|a| {
+                let edges = &targets[offsets[a] as usize..offsets[a + 1] as usize];
+                edges.iter().map(move |&b| rest[a].distance_squared(rest[b as usize]))
+            })
+            .collect();
         StrainMeter {
             triangles,
             offsets,
